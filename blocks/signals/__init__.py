@@ -1,0 +1,2 @@
+"""Small signal blocks: test sources, arithmetic, a plant, statistics. Handy for examples and
+for testing the runtime without the domain blocks."""

@@ -1,0 +1,216 @@
+"""Blocks: typed ports, parameters, handlers and timers declared on a class.
+
+    class Gain(Block):
+        '''Multiply a signal by a constant.'''
+        inp = Input(Scalar, doc="signal in")
+        out = Output(Scalar, doc="signal times k")
+        k = Param(1.0, doc="gain")
+
+        @on(inp)
+        def scale(self, msg: Scalar) -> None:
+            self.out.publish(Scalar(t_us=msg.t_us, value=self.k * msg.value))
+
+A block never touches transport or wall time: the runtime hands it ``self.clock``
+(graph time), ``self.rng`` (a numpy Generator seeded from the graph seed and the
+block's name), ``self.metric(name, value)`` for evaluation results, and
+``self.stop_graph()`` to end the run (a file source at its end, say).
+Every input keeps its newest message in ``self.<input>.latest``, so an input
+without a handler (or wired with ``hold: true``) is sampled, not reacted to.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .messages import Message
+from .params import Param, ParamError
+
+
+@dataclasses.dataclass
+class Input:
+    """An input port accepting messages of ``type`` (or a subclass)."""
+
+    type: type[Message]
+    doc: str = ""
+    required: bool = True
+    name: str = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, instance: Any, owner: type | None = None) -> Any:
+        if instance is None:
+            return self
+        return instance._inputs[self.name]
+
+
+@dataclasses.dataclass
+class Output:
+    """An output port publishing messages of ``type``."""
+
+    type: type[Message]
+    doc: str = ""
+    name: str = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, instance: Any, owner: type | None = None) -> Any:
+        if instance is None:
+            return self
+        return instance._outputs[self.name]
+
+
+def on(port: Input) -> Callable[[Callable], Callable]:
+    """Mark a method as the handler of ``port``: it is called with each message that arrives."""
+
+    def mark(fn: Callable) -> Callable:
+        fn._ultrafine_input = port  # its name is set only when the class body is complete
+        return fn
+
+    return mark
+
+
+def every(rate_hz: float | str) -> Callable[[Callable], Callable]:
+    """Mark a method as a periodic timer at ``rate_hz`` in graph time.
+
+    ``rate_hz`` is a number or the name of a float parameter of the block. The method is
+    called with no arguments at t = 0, 1/rate, 2/rate, ... (no drift: tick k is at
+    round(k * 1e6 / rate) us).
+    """
+
+    def mark(fn: Callable) -> Callable:
+        fn._ultrafine_rate = rate_hz
+        return fn
+
+    return mark
+
+
+class BoundInput:
+    """An input port of a running block: the newest message and when it arrived."""
+
+    __slots__ = ("name", "latest", "received_us", "count")
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.latest: Message | None = None
+        self.received_us: int | None = None
+        self.count = 0
+
+
+class BoundOutput:
+    """An output port of a running block; ``publish`` hands a message to every edge."""
+
+    __slots__ = ("name", "type", "_sinks", "count")
+
+    def __init__(self, name: str, msg_type: type[Message]) -> None:
+        self.name = name
+        self.type = msg_type
+        self._sinks: list[Callable[[Message], None]] = []
+        self.count = 0
+
+    def connect(self, sink: Callable[[Message], None]) -> None:
+        self._sinks.append(sink)
+
+    def publish(self, msg: Message) -> None:
+        if not isinstance(msg, self.type):
+            raise TypeError(
+                f"output {self.name!r} carries {self.type.__name__}, got {type(msg).__name__}"
+            )
+        self.count += 1
+        for sink in self._sinks:
+            sink(msg)
+
+
+class Block:
+    """Base class of all blocks. Subclasses declare Input, Output and Param class attributes."""
+
+    INPUTS: dict[str, Input] = {}
+    OUTPUTS: dict[str, Output] = {}
+    PARAMS: dict[str, Param] = {}
+    HANDLERS: dict[str, str] = {}  # input name -> method name
+    TIMERS: dict[str, float | str] = {}  # method name -> rate in Hz, or a param name
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        inputs, outputs, params, handlers, timers = {}, {}, {}, {}, {}
+        for klass in reversed(cls.__mro__):
+            for name, attr in vars(klass).items():
+                if isinstance(attr, Input):
+                    inputs[name] = attr
+                elif isinstance(attr, Output):
+                    outputs[name] = attr
+                elif isinstance(attr, Param):
+                    params[name] = attr
+                elif callable(attr) and hasattr(attr, "_ultrafine_input"):
+                    port = attr._ultrafine_input
+                    handlers[port.name if isinstance(port, Input) else port] = name
+                elif callable(attr) and hasattr(attr, "_ultrafine_rate"):
+                    timers[name] = attr._ultrafine_rate
+        for port in handlers:
+            if port not in inputs:
+                raise TypeError(f"{cls.__name__}: handler for unknown input {port!r}")
+        for method, rate in timers.items():
+            if isinstance(rate, str) and rate not in params:
+                raise TypeError(f"{cls.__name__}.{method}: timer rate names no parameter {rate!r}")
+        cls.INPUTS, cls.OUTPUTS, cls.PARAMS = inputs, outputs, params
+        cls.HANDLERS, cls.TIMERS = handlers, timers
+
+    def __init__(self, name: str, params: dict[str, Any] | None = None, *, context: Any = None):
+        self.name = name
+        self._params = self.resolve_params(params or {})
+        self._inputs = {n: BoundInput(n) for n in self.INPUTS}
+        self._outputs = {n: BoundOutput(n, p.type) for n, p in self.OUTPUTS.items()}
+        self._context = context
+        self.clock = context.clock if context is not None else None
+        self.rng = context.rng_for(name) if context is not None else np.random.default_rng(0)
+
+    @classmethod
+    def resolve_params(cls, given: dict[str, Any]) -> dict[str, Any]:
+        """Check ``given`` against the schema; return every parameter's value (ParamError)."""
+        unknown = sorted(set(given) - set(cls.PARAMS))
+        if unknown:
+            raise ParamError(f"unknown parameters {unknown}")
+        values: dict[str, Any] = {}
+        for name, spec in cls.PARAMS.items():
+            if name in given:
+                values[name] = spec.coerce(given[name])
+            elif spec.required:
+                raise ParamError(f"parameter {name!r} is required")
+            else:
+                values[name] = spec.default
+        cls.check_params(values)
+        return values
+
+    @classmethod
+    def check_params(cls, values: dict[str, Any]) -> None:
+        """Override to check relations between parameters; raise ParamError."""
+
+    # ---- hooks -----------------------------------------------------------------------
+    def start(self) -> None:
+        """Called once before the first message or timer, at graph time 0."""
+
+    def stop(self) -> None:
+        """Called once when the graph stops: flush and close what the block opened."""
+
+    # ---- services from the runtime ---------------------------------------------------
+    def metric(self, name: str, value: float) -> None:
+        """Publish an evaluation result into the run's metrics.json."""
+        self._context.metric(name, value)
+
+    def stop_graph(self) -> None:
+        """Ask the runtime to end the run after the current handler."""
+        self._context.request_stop(f"block {self.name!r} asked to stop")
+
+    def timer_rate_hz(self, method: str) -> float:
+        rate = self.TIMERS[method]
+        return float(self._params[rate]) if isinstance(rate, str) else float(rate)
+
+    @property
+    def run_dir(self) -> Any:
+        """The run's output folder (a pathlib.Path), for blocks that write files."""
+        return self._context.out_dir

@@ -1,0 +1,156 @@
+"""The ``ultrafine`` command line: run, check, blocks, graph, bench.
+
+Exit status: 0 success, 1 a run that failed (a block raised, a process died), 2 bad input
+(graph validation errors, bad arguments).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from importlib import metadata
+from pathlib import Path
+
+from .loader import GraphError, load_graph
+from .yamlsrc import parse_scalar
+
+BENCHES = {"runtime": "ultrafine.tools.bench_runtime"}
+
+
+def _version() -> str:
+    try:
+        return metadata.version("ultrafine")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _parse_sets(pairs: list[str]) -> dict:
+    out = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        if not sep or not name:
+            raise SystemExit(_usage_error(f"--set expects NAME=VALUE, got {pair!r}"))
+        out[name.strip()] = parse_scalar(value)
+    return out
+
+
+def _usage_error(message: str) -> int:
+    print(f"ultrafine: {message}", file=sys.stderr)
+    return 2
+
+
+def _load(args: argparse.Namespace):
+    try:
+        return load_graph(args.graph, _parse_sets(getattr(args, "set", None) or []),
+                          seed=getattr(args, "seed", None), duration_s=getattr(args, "duration", None))
+    except GraphError as exc:
+        print(exc, file=sys.stderr)
+        n = len(exc.problems)
+        print(f"ultrafine: {n} error{'s' if n != 1 else ''} in {args.graph}", file=sys.stderr)
+        return None
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .progress import summary_table
+    from .results import default_out_dir
+    from .runner import run_graph
+
+    graph = _load(args)
+    if graph is None:
+        return 2
+    out_dir = Path(args.out) if args.out else default_out_dir(graph)
+    outcome = run_graph(graph, out_dir, quiet=args.quiet)
+    metrics = json.loads((out_dir / "metrics.json").read_text())
+    if not args.quiet:
+        print(summary_table(outcome.run, metrics))
+    print(f"results in {out_dir}", file=sys.stderr)
+    return outcome.exit_code
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    graph = _load(args)
+    if graph is None:
+        return 2
+    print(f"{args.graph}: ok ({len(graph.blocks)} blocks, {len(graph.edges)} connections, "
+          f"{len(graph.processes)} process{'es' if len(graph.processes) != 1 else ''}, "
+          f"clock {graph.clock})")
+    return 0
+
+
+def cmd_blocks(args: argparse.Namespace) -> int:
+    from .catalog import as_text, catalog
+
+    entries = catalog()
+    if args.json:
+        print(json.dumps(entries, indent=2, sort_keys=True, default=str))
+    else:
+        print(as_text(entries), end="")
+    return 0
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from .diagram import to_dot, to_mermaid
+
+    graph = _load(args)
+    if graph is None:
+        return 2
+    print(to_mermaid(graph) if args.format == "mermaid" else to_dot(graph), end="")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    module = importlib.import_module(BENCHES[args.what])
+    return module.main(args.rest)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ultrafine", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"ultrafine {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def graph_args(p: argparse.ArgumentParser, runnable: bool) -> None:
+        p.add_argument("graph", help="graph YAML file")
+        p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                       help="override a var, or block.param (repeatable)")
+        if runnable:
+            p.add_argument("--seed", type=int, help="random seed (overrides the graph's)")
+            p.add_argument("--duration", type=float, metavar="S", help="graph time to run, s")
+
+    p = sub.add_parser("run", help="run a graph")
+    graph_args(p, True)
+    p.add_argument("--out", help="run folder (default runs/<graph>-<UTC time>/)")
+    p.add_argument("--quiet", action="store_true", help="no progress line and no summary table")
+    p.set_defaults(fn=cmd_run)
+
+    p = sub.add_parser("check", help="validate a graph without running it")
+    graph_args(p, True)
+    p.set_defaults(fn=cmd_check)
+
+    p = sub.add_parser("blocks", help="list block types, their ports and parameters")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(fn=cmd_blocks)
+
+    p = sub.add_parser("graph", help="print a graph's block diagram")
+    graph_args(p, False)
+    p.add_argument("--format", choices=("mermaid", "dot"), default="mermaid")
+    p.set_defaults(fn=cmd_graph)
+
+    p = sub.add_parser("bench", help="benchmarks: " + ", ".join(BENCHES))
+    p.add_argument("what", choices=sorted(BENCHES))
+    p.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own options")
+    p.set_defaults(fn=cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,249 @@
+"""Runs the blocks of one process of a graph: builds them, wires edges, runs the loop, reports.
+
+Edges between two blocks of this process stay in memory (the message object is handed
+over, never serialised). Edges from or to another process go through a transport
+(:mod:`ultrafine.runtime.transport`), which the engine is given; blocks never see it.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+import traceback
+import zlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .block import Block
+from .edges import Inbox
+from .graph import Graph
+from .scheduler import RealtimeClock, Scheduler, VirtualClock
+from .stats import DurationHistogram
+from .wire import WireError, decode, encode
+
+
+def topic_key(graph: Graph, block: str, port: str) -> str:
+    """The zenoh key expression of an output port: ``ultrafine/<namespace>/<block>/<port>``."""
+    return f"ultrafine/{graph.namespace}/{block}/{port}"
+
+
+class RunContext:
+    """The services a block gets from the runtime (``Block._context``)."""
+
+    def __init__(self, engine: ProcessEngine) -> None:
+        self._engine = engine
+        self.clock = engine.clock
+        self.out_dir = engine.out_dir
+
+    def rng_for(self, block_name: str) -> np.random.Generator:
+        # crc32, not hash(): Python salts str hashes per process.
+        seq = np.random.SeedSequence([self._engine.graph.seed, zlib.crc32(block_name.encode())])
+        return np.random.default_rng(seq)
+
+    def metric(self, name: str, value: float) -> None:
+        self._engine.metrics[name] = float(value)
+
+    def request_stop(self, reason: str) -> None:
+        self._engine.scheduler.request_stop(reason)
+
+
+class BlockFailure(RuntimeError):
+    """A block's handler or hook raised; the run stops and reports it by name."""
+
+
+class ProcessEngine:
+    """One OS process's share of a graph."""
+
+    def __init__(self, graph: Graph, process: str, out_dir: Path, *, transport: Any = None,
+                 t0_ns: int | None = None, handler_deadline_ms: float = 100.0) -> None:
+        self.graph, self.process, self.out_dir = graph, process, Path(out_dir)
+        self.clock = RealtimeClock(t0_ns) if graph.clock == "realtime" else VirtualClock()
+        self.scheduler = Scheduler(self.clock)
+        self.transport = transport
+        self.metrics: dict[str, float] = {}
+        self.failures: list[str] = []
+        self.handler_deadline_ns = int(handler_deadline_ms * 1e6)
+        self.current: tuple[str, str, int] | None = None  # block, handler, start ns
+        self.blocked: dict[str, int] = {}
+        self.slips: dict[str, int] = {}
+        self.context = RunContext(self)
+        self.specs = {b.name: b for b in graph.blocks_in(process)}
+        self.stats = {name: DurationHistogram() for name in self.specs}
+        self.blocks: dict[str, Block] = {}
+        self.inboxes: list[Inbox] = []
+        self.wall_s = 0.0
+        for name, spec in self.specs.items():
+            self.blocks[name] = self._guard(name, "constructor",
+                                            lambda s=spec: s.cls(s.name, s.params, context=self.context))
+        if self.failures:
+            raise BlockFailure(self.failures[0])
+        self._wire()
+
+    # ---- wiring -------------------------------------------------------------------------
+    def _wire(self) -> None:
+        remote_outputs: dict[tuple[str, str], bool] = {}  # (block, port) -> needs lossless
+        remote_inputs: dict[tuple[str, str], list[Inbox]] = {}
+        for edge in self.graph.edges:
+            src_here, dst_here = edge.src in self.blocks, edge.dst in self.blocks
+            inbox = None
+            if dst_here:
+                block = self.blocks[edge.dst]
+                method = block.HANDLERS.get(edge.dst_port)
+                handler = None
+                if method is not None:
+                    handler = self._timed(edge.dst, method, getattr(block, method))
+                inbox = Inbox(edge, self.scheduler, block._inputs[edge.dst_port], handler)
+                self.inboxes.append(inbox)
+            if src_here and dst_here:
+                self.blocks[edge.src]._outputs[edge.src_port].connect(inbox.push)
+            elif src_here:
+                key = (edge.src, edge.src_port)
+                remote_outputs[key] = remote_outputs.get(key, False) or edge.policy == "queue"
+            elif dst_here:
+                remote_inputs.setdefault((edge.src, edge.src_port), []).append(inbox)
+        if (remote_outputs or remote_inputs) and self.transport is None:
+            raise RuntimeError(f"process {self.process!r} has edges to other processes "
+                               "but no transport")
+        for (block, port), lossless in remote_outputs.items():
+            put = self.transport.publisher(topic_key(self.graph, block, port), lossless=lossless)
+            self.blocks[block]._outputs[port].connect(lambda msg, put=put: put(encode(msg)))
+        for (block, port), inboxes in remote_inputs.items():
+            self.transport.subscribe(topic_key(self.graph, block, port),
+                                     self._receiver(f"{block}.{port}", inboxes))
+
+    def _receiver(self, label: str, inboxes: list[Inbox]):
+        post = self.scheduler.post
+
+        def receive(payload: bytes) -> None:  # runs on a transport thread
+            try:
+                msg = decode(payload)
+            except WireError as exc:
+                print(f"ultrafine: dropped a bad message on {label}: {exc}", file=sys.stderr)
+                return
+            for inbox in inboxes:
+                post(inbox.arrive, msg)
+
+        return receive
+
+    # ---- calling block code ---------------------------------------------------------------
+    def _timed(self, block: str, label: str, fn: Any, with_arg: bool = True):
+        hist, perf = self.stats[block], time.perf_counter_ns
+
+        def call(arg: Any = None) -> None:
+            t0 = perf()
+            self.current = (block, label, t0)
+            try:
+                fn(arg) if with_arg else fn()
+            except Exception:
+                self._fail(block, label)
+            finally:
+                self.current = None
+                hist.add(perf() - t0)
+
+        return call
+
+    def _guard(self, block: str, label: str, fn: Any) -> Any:
+        try:
+            return fn()
+        except Exception:
+            self._fail(block, label)
+            return None
+
+    def _fail(self, block: str, label: str) -> None:
+        exc = sys.exc_info()[1]
+        message = f"block {block!r} failed in {label}: {type(exc).__name__}: {exc}"
+        print(f"ultrafine: {message}\n{traceback.format_exc()}", file=sys.stderr, end="")
+        self.failures.append(message)
+        self.scheduler.request_stop(message)
+
+    def _schedule_timer(self, block: Block, method: str) -> None:
+        period_us = 1e6 / block.timer_rate_hz(method)
+        call = self._timed(block.name, method, getattr(block, method), with_arg=False)
+        sched, clock, name = self.scheduler, self.clock, block.name
+        state = {"k": 0}
+
+        def tick(_: Any) -> None:
+            call()
+            k = state["k"] + 1
+            due = int(round(k * period_us))
+            if clock.realtime:
+                now = clock.now_us()
+                if now >= due + period_us:  # a whole period late: skip, do not burst
+                    missed = int((now - due) // period_us)
+                    self.slips[name] = self.slips.get(name, 0) + missed
+                    k += missed
+                    due = int(round(k * period_us))
+            state["k"] = k
+            sched.call_at(due, tick)
+
+        sched.call_at(0, tick)
+
+    # ---- running -------------------------------------------------------------------------
+    def run(self, duration_s: float | None = None) -> None:
+        """Start every block, run the loop until the end, stop every block (always)."""
+        duration_s = duration_s if duration_s is not None else self.graph.duration_s
+        end_us = None if duration_s is None else int(round(duration_s * 1e6))
+        watchdog = None
+        wall0 = time.perf_counter()
+        try:
+            for name, block in self.blocks.items():
+                self._guard(name, "start", block.start)
+                if self.failures:
+                    return
+            for block in self.blocks.values():
+                for method in block.TIMERS:
+                    self._schedule_timer(block, method)
+            if self.clock.realtime:
+                watchdog = threading.Thread(target=self._watch, daemon=True, name="watchdog")
+                watchdog.start()
+            self.scheduler.run(end_us)
+        finally:
+            self.wall_s = time.perf_counter() - wall0
+            self.stop_blocks()
+
+    def stop_blocks(self) -> None:
+        if getattr(self, "_stopped", False):
+            return
+        self._stopped = True
+        self.scheduler.stop_reason = self.scheduler.stop_reason or "stopped"
+        for name, block in self.blocks.items():
+            self._guard(name, "stop", block.stop)
+
+    def _watch(self) -> None:
+        reported = None
+        while self.scheduler.stop_reason is None:
+            time.sleep(0.01)
+            current = self.current
+            if current is None or current == reported:
+                continue
+            block, label, t0 = current
+            running_ns = time.perf_counter_ns() - t0
+            if running_ns > self.handler_deadline_ns:
+                reported = current
+                self.blocked[block] = self.blocked.get(block, 0) + 1
+                print(f"ultrafine: block {block!r} handler {label} has been running for "
+                      f"{running_ns / 1e6:.0f} ms (deadline {self.handler_deadline_ns / 1e6:.0f} ms)",
+                      file=sys.stderr)
+
+    # ---- reporting -----------------------------------------------------------------------
+    def messages_delivered(self) -> int:
+        return sum(i.counters.delivered for i in self.inboxes)
+
+    def report(self) -> dict[str, Any]:
+        """Everything run.json needs from this process (JSON-able)."""
+        return {
+            "process": self.process,
+            "graph_time_s": self.clock.now_s(),
+            "wall_s": self.wall_s,
+            "stop_reason": self.scheduler.stop_reason,
+            "failures": self.failures,
+            "metrics": self.metrics,
+            "messages": self.messages_delivered(),
+            "histograms": {name: h.to_json() for name, h in self.stats.items()},
+            "cycle_slips": self.slips,
+            "blocked": self.blocked,
+            "edges": {i.edge.label: i.counters.to_json() for i in self.inboxes},
+        }

@@ -1,0 +1,121 @@
+"""The validated, resolved form of a graph: what the runtime executes.
+
+:mod:`ultrafine.runtime.loader` builds it from YAML and reports every problem with its
+line; nothing here parses text.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from .block import Block
+
+DEFAULT_PROCESS = "main"
+DEFAULT_QUEUE_CAPACITY = 10_000
+
+
+@dataclasses.dataclass
+class BlockSpec:
+    """One block of the graph: its class, resolved parameter values and placement."""
+
+    name: str
+    type: str
+    cls: type[Block]
+    params: dict[str, Any]
+    process: str = DEFAULT_PROCESS
+    line: int = 0
+
+
+@dataclasses.dataclass
+class EdgeSpec:
+    """One connection from an output port to an input port, with its delivery policy.
+
+    ``policy`` is ``queue`` (lossless up to ``capacity`` pending messages, then drops are
+    counted) or ``latest`` (only the newest pending message is delivered; with
+    ``max_age_ms``, messages older than that on delivery are dropped as stale).
+    ``delay_ms`` > 0 delivers each message that much later in graph time; ``hold`` makes the
+    edge sample-and-hold (arrivals update the input's ``latest`` without calling its handler).
+    Either of the two breaks a feedback cycle.
+    """
+
+    src: str
+    src_port: str
+    dst: str
+    dst_port: str
+    policy: str = "queue"
+    capacity: int = DEFAULT_QUEUE_CAPACITY
+    max_age_ms: float | None = None
+    delay_ms: float = 0.0
+    hold: bool = False
+    line: int = 0
+
+    @property
+    def breaks_cycles(self) -> bool:
+        return self.hold or self.delay_ms > 0
+
+    @property
+    def label(self) -> str:
+        return f"{self.src}.{self.src_port} -> {self.dst}.{self.dst_port}"
+
+
+@dataclasses.dataclass
+class ProcessSpec:
+    """Zenoh settings of one OS process of the graph (endpoints chosen automatically if empty)."""
+
+    name: str
+    listen: list[str] = dataclasses.field(default_factory=list)
+    connect: list[str] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class Graph:
+    """A validated graph with vars substituted and overrides applied."""
+
+    name: str
+    path: Path | None
+    clock: str
+    seed: int
+    duration_s: float | None
+    vars: dict[str, Any]
+    blocks: dict[str, BlockSpec]
+    edges: list[EdgeSpec]
+    processes: dict[str, ProcessSpec]
+    namespace: str
+    overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def blocks_in(self, process: str) -> list[BlockSpec]:
+        return [b for b in self.blocks.values() if b.process == process]
+
+    def resolved(self) -> dict[str, Any]:
+        """A JSON-able description of the graph as it runs (for run.json)."""
+        return {
+            "name": self.name,
+            "path": str(self.path) if self.path else None,
+            "clock": self.clock,
+            "seed": self.seed,
+            "duration_s": self.duration_s,
+            "vars": self.vars,
+            "overrides": self.overrides,
+            "namespace": self.namespace,
+            "blocks": [
+                {"name": b.name, "type": b.type, "process": b.process, "params": b.params}
+                for b in self.blocks.values()
+            ],
+            "connections": [
+                {
+                    "from": f"{e.src}.{e.src_port}",
+                    "to": f"{e.dst}.{e.dst_port}",
+                    "policy": e.policy,
+                    **({"capacity": e.capacity} if e.policy == "queue" else {}),
+                    **({"max_age_ms": e.max_age_ms} if e.max_age_ms is not None else {}),
+                    **({"delay_ms": e.delay_ms} if e.delay_ms else {}),
+                    **({"hold": True} if e.hold else {}),
+                }
+                for e in self.edges
+            ],
+            "processes": {
+                p.name: {"listen": p.listen, "connect": p.connect} for p in self.processes.values()
+            },
+        }

@@ -1,0 +1,178 @@
+"""Starts and supervises the processes of a multi-process graph.
+
+Every process is a child (``python -m ultrafine.runtime.worker``) in its own session, so a
+Ctrl-C reaches the supervisor alone, which stops the children in order: ``stop`` on their
+stdin, then SIGTERM, then SIGKILL after a grace period. A child that dies is reported by
+name and ends the run with a failure.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from .graph import Graph
+
+GRACE_S = 3.0
+
+
+def free_loopback_endpoint() -> str:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def plan_endpoints(graph: Graph) -> dict[str, tuple[list[str], list[str]]]:
+    """(listen, connect) per process: explicit settings win, else loopback, all to all."""
+    listen = {p.name: p.listen or [free_loopback_endpoint()] for p in graph.processes.values()}
+    plan = {}
+    for p in graph.processes.values():
+        connect = p.connect or [ep for other, eps in listen.items() if other != p.name for ep in eps]
+        plan[p.name] = (listen[p.name], connect)
+    return plan
+
+
+class Child:
+    """One supervised process and what it has said on its status pipe."""
+
+    def __init__(self, name: str, proc: subprocess.Popen, status_r: int, blocks: list[str]):
+        self.name, self.proc, self.blocks = name, proc, blocks
+        self.ready = threading.Event()
+        self.report: dict[str, Any] | None = None
+        self.error: str | None = None
+        self.progress: dict[str, Any] = {}
+        self._reader = threading.Thread(target=self._read, args=(status_r,), daemon=True)
+        self._reader.start()
+
+    def _read(self, fd: int) -> None:
+        with os.fdopen(fd, "rb") as stream:
+            for raw in stream:
+                try:
+                    event = json.loads(raw)
+                except ValueError:
+                    continue
+                kind = event.get("event")
+                if kind == "ready":
+                    self.ready.set()
+                elif kind == "progress":
+                    self.progress = event
+                elif kind == "done":
+                    self.report = event["report"]
+                elif kind == "error":
+                    self.error = event["message"]
+        self.ready.set()  # the pipe closed: the child is gone, stop waiting for it
+
+    def send(self, line: str) -> None:
+        try:
+            self.proc.stdin.write(line + "\n")
+            self.proc.stdin.flush()
+        except (BrokenPipeError, OSError, ValueError):
+            pass
+
+    def describe_exit(self) -> str:
+        code = self.proc.returncode
+        how = f"was killed by signal {-code}" if code is not None and code < 0 else f"exited {code}"
+        return f"process {self.name!r} (blocks: {', '.join(self.blocks)}) {how}"
+
+    def finish(self) -> None:
+        self._reader.join(timeout=2.0)
+
+
+def run_processes(graph: Graph, job_base: dict[str, Any], out_dir: Path,
+                  stop_requested: Callable[[], bool],
+                  on_progress: Callable[[float, int], None] | None = None,
+                  ) -> tuple[list[dict[str, Any]], list[str]]:
+    """Run every process of ``graph`` as a child; return (reports, problems)."""
+    plan = plan_endpoints(graph)
+    children: list[Child] = []
+    problems: list[str] = []
+    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        for name, (listen, connect) in plan.items():
+            children.append(_spawn(graph, name, listen, connect, job_base, out_dir))
+        deadline = time.monotonic() + 60.0
+        for child in children:
+            while not child.ready.wait(0.05):
+                if stop_requested() or time.monotonic() > deadline:
+                    break
+        for child in children:
+            if child.error or child.proc.poll() is not None:
+                problems.append(child.error or child.describe_exit() + " before the start")
+        if problems or stop_requested():
+            return [], problems or ["stopped before the start"]
+        t0_ns = time.monotonic_ns() + 50_000_000  # everyone starts on the same tick
+        for child in children:
+            child.send(f"go {t0_ns}")
+        while True:
+            if stop_requested():
+                break
+            dead = [c for c in children if c.proc.poll() is not None]
+            if dead:
+                for child in dead:
+                    child.finish()
+                    if child.proc.returncode != 0 or child.report is None:
+                        problems.append(child.describe_exit())
+                if problems or len(dead) == len(children):
+                    break
+            if on_progress is not None:
+                times = [c.progress.get("graph_time_s", 0.0) for c in children]
+                on_progress(min(times), sum(c.progress.get("messages", 0) for c in children))
+            time.sleep(0.1)
+    finally:
+        _stop_all(children)
+    for child in children:
+        if child.report is None and child.proc.returncode not in (0, None):
+            msg = child.describe_exit()
+            if msg not in problems:
+                problems.append(msg)
+    return [c.report for c in children if c.report is not None], problems
+
+
+def _spawn(graph: Graph, name: str, listen: list[str], connect: list[str],
+           job_base: dict[str, Any], out_dir: Path) -> Child:
+    status_r, status_w = os.pipe()
+    job = {**job_base, "process": name, "listen": listen, "connect": connect,
+           "status_fd": status_w, "out_dir": str(out_dir)}
+    job_path = out_dir / f".job-{name}.json"
+    job_path.write_text(json.dumps(job))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ultrafine.runtime.worker", str(job_path)],
+        stdin=subprocess.PIPE, text=True, pass_fds=(status_w,), start_new_session=True,
+    )
+    os.close(status_w)
+    return Child(name, proc, status_r, [b.name for b in graph.blocks_in(name)])
+
+
+def _stop_all(children: list[Child]) -> None:
+    for child in children:
+        child.send("stop")
+    deadline = time.monotonic() + GRACE_S
+    for child in children:
+        try:
+            child.proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
+        except subprocess.TimeoutExpired:
+            child.proc.terminate()
+    for child in children:
+        try:
+            child.proc.wait(timeout=2.0)
+        except subprocess.TimeoutExpired:
+            child.proc.kill()
+            child.proc.wait()
+        if child.proc.stdin:
+            try:
+                child.proc.stdin.close()
+            except OSError:
+                pass
+        child.finish()
+        try:
+            os.unlink(Path(child.proc.args[-1]))
+        except OSError:
+            pass
