@@ -15,8 +15,15 @@ def describe(cls: type[Block]) -> dict[str, Any]:
     return {
         "doc": doc.splitlines()[0] if doc else "",
         "module": cls.__module__,
-        "inputs": {n: {"type": p.type.TYPE_NAME, "doc": p.doc, "required": p.required,
-                       "handled": n in cls.HANDLERS} for n, p in cls.INPUTS.items()},
+        "inputs": {
+            n: {
+                "type": p.type.TYPE_NAME,
+                "doc": p.doc,
+                "required": p.required,
+                "handled": n in cls.HANDLERS,
+            }
+            for n, p in cls.INPUTS.items()
+        },
         "outputs": {n: {"type": p.type.TYPE_NAME, "doc": p.doc} for n, p in cls.OUTPUTS.items()},
         "params": {n: p.describe() for n, p in cls.PARAMS.items()},
         "timers": {m: r for m, r in cls.TIMERS.items()},
@@ -41,7 +48,8 @@ def as_text(entries: dict[str, dict[str, Any]]) -> str:
             unit = f" [{p['unit']}]" if p["unit"] else ""
             bounds = "".join(f" {k} {p[k]}" for k in ("min", "max", "gt", "lt") if k in p)
             choices = f" one of {p['choices']}" if "choices" in p else ""
-            lines.append(f"  par  {param:<16} {p['type']} {default}{unit}{bounds}{choices}  "
-                         f"{p['doc']}")
+            lines.append(
+                f"  par  {param:<16} {p['type']} {default}{unit}{bounds}{choices}  {p['doc']}"
+            )
         lines.append("")
     return "\n".join(lines)

@@ -43,8 +43,12 @@ def _usage_error(message: str) -> int:
 
 def _load(args: argparse.Namespace):
     try:
-        return load_graph(args.graph, _parse_sets(getattr(args, "set", None) or []),
-                          seed=getattr(args, "seed", None), duration_s=getattr(args, "duration", None))
+        return load_graph(
+            args.graph,
+            _parse_sets(getattr(args, "set", None) or []),
+            seed=getattr(args, "seed", None),
+            duration_s=getattr(args, "duration", None),
+        )
     except GraphError as exc:
         print(exc, file=sys.stderr)
         n = len(exc.problems)
@@ -73,9 +77,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     graph = _load(args)
     if graph is None:
         return 2
-    print(f"{args.graph}: ok ({len(graph.blocks)} blocks, {len(graph.edges)} connections, "
-          f"{len(graph.processes)} process{'es' if len(graph.processes) != 1 else ''}, "
-          f"clock {graph.clock})")
+    print(
+        f"{args.graph}: ok ({len(graph.blocks)} blocks, {len(graph.edges)} connections, "
+        f"{len(graph.processes)} process{'es' if len(graph.processes) != 1 else ''}, "
+        f"clock {graph.clock})"
+    )
     return 0
 
 
@@ -112,8 +118,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     def graph_args(p: argparse.ArgumentParser, runnable: bool) -> None:
         p.add_argument("graph", help="graph YAML file")
-        p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                       help="override a var, or block.param (repeatable)")
+        p.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="NAME=VALUE",
+            help="override a var, or block.param (repeatable)",
+        )
         if runnable:
             p.add_argument("--seed", type=int, help="random seed (overrides the graph's)")
             p.add_argument("--duration", type=float, metavar="S", help="graph time to run, s")

@@ -31,8 +31,13 @@ class Inbox:
     publisher's call, so handlers cannot recurse into each other.
     """
 
-    def __init__(self, edge: EdgeSpec, scheduler: Scheduler, port: BoundInput,
-                 handler: Callable[[Message], None] | None) -> None:
+    def __init__(
+        self,
+        edge: EdgeSpec,
+        scheduler: Scheduler,
+        port: BoundInput,
+        handler: Callable[[Message], None] | None,
+    ) -> None:
         self.edge = edge
         self.scheduler = scheduler
         self.port = port

@@ -57,8 +57,16 @@ class BlockFailure(RuntimeError):
 class ProcessEngine:
     """One OS process's share of a graph."""
 
-    def __init__(self, graph: Graph, process: str, out_dir: Path, *, transport: Any = None,
-                 t0_ns: int | None = None, handler_deadline_ms: float = 100.0) -> None:
+    def __init__(
+        self,
+        graph: Graph,
+        process: str,
+        out_dir: Path,
+        *,
+        transport: Any = None,
+        t0_ns: int | None = None,
+        handler_deadline_ms: float = 100.0,
+    ) -> None:
         self.graph, self.process, self.out_dir = graph, process, Path(out_dir)
         self.clock = RealtimeClock(t0_ns) if graph.clock == "realtime" else VirtualClock()
         self.scheduler = Scheduler(self.clock)
@@ -75,9 +83,11 @@ class ProcessEngine:
         self.blocks: dict[str, Block] = {}
         self.inboxes: list[Inbox] = []
         self.wall_s = 0.0
+        self.end_graph_s: float | None = None
         for name, spec in self.specs.items():
-            self.blocks[name] = self._guard(name, "constructor",
-                                            lambda s=spec: s.cls(s.name, s.params, context=self.context))
+            self.blocks[name] = self._guard(
+                name, "constructor", lambda s=spec: s.cls(s.name, s.params, context=self.context)
+            )
         if self.failures:
             raise BlockFailure(self.failures[0])
         self._wire()
@@ -105,14 +115,16 @@ class ProcessEngine:
             elif dst_here:
                 remote_inputs.setdefault((edge.src, edge.src_port), []).append(inbox)
         if (remote_outputs or remote_inputs) and self.transport is None:
-            raise RuntimeError(f"process {self.process!r} has edges to other processes "
-                               "but no transport")
+            raise RuntimeError(
+                f"process {self.process!r} has edges to other processes but no transport"
+            )
         for (block, port), lossless in remote_outputs.items():
             put = self.transport.publisher(topic_key(self.graph, block, port), lossless=lossless)
             self.blocks[block]._outputs[port].connect(lambda msg, put=put: put(encode(msg)))
         for (block, port), inboxes in remote_inputs.items():
-            self.transport.subscribe(topic_key(self.graph, block, port),
-                                     self._receiver(f"{block}.{port}", inboxes))
+            self.transport.subscribe(
+                topic_key(self.graph, block, port), self._receiver(f"{block}.{port}", inboxes)
+            )
 
     def _receiver(self, label: str, inboxes: list[Inbox]):
         post = self.scheduler.post
@@ -161,12 +173,12 @@ class ProcessEngine:
 
     def _schedule_timer(self, block: Block, method: str) -> None:
         period_us = 1e6 / block.timer_rate_hz(method)
-        call = self._timed(block.name, method, getattr(block, method), with_arg=False)
+        call = self._timed(block.name, method, getattr(block, method))
         sched, clock, name = self.scheduler, self.clock, block.name
         state = {"k": 0}
 
-        def tick(_: Any) -> None:
-            call()
+        def tick(t_us: int) -> None:
+            call(t_us)
             k = state["k"] + 1
             due = int(round(k * period_us))
             if clock.realtime:
@@ -177,9 +189,9 @@ class ProcessEngine:
                     k += missed
                     due = int(round(k * period_us))
             state["k"] = k
-            sched.call_at(due, tick)
+            sched.call_at(due, tick, due)
 
-        sched.call_at(0, tick)
+        sched.call_at(0, tick, 0)
 
     # ---- running -------------------------------------------------------------------------
     def run(self, duration_s: float | None = None) -> None:
@@ -200,6 +212,11 @@ class ProcessEngine:
                 watchdog = threading.Thread(target=self._watch, daemon=True, name="watchdog")
                 watchdog.start()
             self.scheduler.run(end_us)
+            self.end_graph_s = (
+                self.clock.now_s() if end_us is None else min(self.clock.now_s(), end_us / 1e6)
+            )
+            if self.transport is not None and self.clock.realtime and not self.failures:
+                self.scheduler.drain()  # messages other processes sent before their end
         finally:
             self.wall_s = time.perf_counter() - wall0
             self.stop_blocks()
@@ -224,9 +241,11 @@ class ProcessEngine:
             if running_ns > self.handler_deadline_ns:
                 reported = current
                 self.blocked[block] = self.blocked.get(block, 0) + 1
-                print(f"ultrafine: block {block!r} handler {label} has been running for "
-                      f"{running_ns / 1e6:.0f} ms (deadline {self.handler_deadline_ns / 1e6:.0f} ms)",
-                      file=sys.stderr)
+                print(
+                    f"ultrafine: block {block!r} handler {label} has been running for "
+                    f"{running_ns / 1e6:.0f} ms (deadline {self.handler_deadline_ns / 1e6:.0f} ms)",
+                    file=sys.stderr,
+                )
 
     # ---- reporting -----------------------------------------------------------------------
     def messages_delivered(self) -> int:
@@ -236,7 +255,7 @@ class ProcessEngine:
         """Everything run.json needs from this process (JSON-able)."""
         return {
             "process": self.process,
-            "graph_time_s": self.clock.now_s(),
+            "graph_time_s": self.end_graph_s if self.end_graph_s is not None else 0.0,
             "wall_s": self.wall_s,
             "stop_reason": self.scheduler.stop_reason,
             "failures": self.failures,

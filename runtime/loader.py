@@ -32,8 +32,18 @@ from .graphcheck import algebraic_loops
 from .params import ParamError
 from .yamlsrc import LineDict, LineList, YamlError, load
 
-TOP_KEYS = ("name", "clock", "seed", "duration_s", "vars", "blocks", "connections", "processes",
-            "namespace", "description")
+TOP_KEYS = (
+    "name",
+    "clock",
+    "seed",
+    "duration_s",
+    "vars",
+    "blocks",
+    "connections",
+    "processes",
+    "namespace",
+    "description",
+)
 BLOCK_KEYS = ("name", "type", "params", "process", "doc")
 EDGE_KEYS = ("from", "to", "policy", "capacity", "max_age_ms", "delay_ms", "hold")
 VAR_KEYS = ("default", "doc", "choices", "min", "max", "unit")
@@ -96,17 +106,24 @@ class _Loader:
             if name in overrides:
                 value = self.coerce_var(name, default, overrides[name], node.line(name))
             if value is not None and "choices" in spec and value not in spec["choices"]:
-                self.error(node.line(name), f"var {name!r} = {value!r} is not one of "
-                           f"{', '.join(map(str, spec['choices']))}{_suggest(value, spec['choices'])}")
+                self.error(
+                    node.line(name),
+                    f"var {name!r} = {value!r} is not one of "
+                    f"{', '.join(map(str, spec['choices']))}{_suggest(value, spec['choices'])}",
+                )
             for bound, bad in (("min", lambda v, b: v < b), ("max", lambda v, b: v > b)):
                 if bound in spec and isinstance(value, (int, float)) and bad(value, spec[bound]):
-                    self.error(node.line(name), f"var {name!r} = {value} is out of range "
-                               f"({bound} {spec[bound]})")
+                    self.error(
+                        node.line(name),
+                        f"var {name!r} = {value} is out of range ({bound} {spec[bound]})",
+                    )
             values[name] = value
         for name in overrides:
             if name not in values:
-                self.error(getattr(node, "start_line", 1) or 1,
-                           f"--set {name}: the graph has no var {name!r}{_suggest(name, values)}")
+                self.error(
+                    getattr(node, "start_line", 1) or 1,
+                    f"--set {name}: the graph has no var {name!r}{_suggest(name, values)}",
+                )
         return values
 
     def coerce_var(self, name: str, default: Any, value: Any, line: int) -> Any:
@@ -114,8 +131,11 @@ class _Loader:
             return value
         if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
             return float(value)
-        self.error(line, f"--set {name}={value!r}: var {name!r} is a {type(default).__name__} "
-                   f"(default {default!r}), got {type(value).__name__}")
+        self.error(
+            line,
+            f"--set {name}={value!r}: var {name!r} is a {type(default).__name__} "
+            f"(default {default!r}), got {type(value).__name__}",
+        )
         return default
 
     def substitute(self, value: Any, values: dict[str, Any], line: int) -> Any:
@@ -126,8 +146,10 @@ class _Loader:
                 return self.lookup(whole.group(1), values, line)
             return _REF.sub(lambda m: str(self.lookup(m.group(1), values, line)), value)
         if isinstance(value, dict):
-            return {k: self.substitute(v, values, getattr(value, "line", lambda _: line)(k))
-                    for k, v in value.items()}
+            return {
+                k: self.substitute(v, values, getattr(value, "line", lambda _: line)(k))
+                for k, v in value.items()
+            }
         if isinstance(value, list):
             return [self.substitute(v, values, line) for v in value]
         return value
@@ -139,8 +161,9 @@ class _Loader:
         return values[name]
 
     # ---- blocks -----------------------------------------------------------------------
-    def load_blocks(self, node: Any, values: dict[str, Any],
-                    param_overrides: dict[str, dict[str, Any]]) -> dict[str, BlockSpec]:
+    def load_blocks(
+        self, node: Any, values: dict[str, Any], param_overrides: dict[str, dict[str, Any]]
+    ) -> dict[str, BlockSpec]:
         blocks: dict[str, BlockSpec] = {}
         if not isinstance(node, list):
             self.error(getattr(node, "start_line", 1), "blocks must be a list")
@@ -156,8 +179,10 @@ class _Loader:
                 self.error(line, f"block name must be an identifier, got {name!r}")
                 continue
             if name in blocks:
-                self.error(item.line("name"), f"duplicate block name {name!r} "
-                           f"(first defined at line {blocks[name].line})")
+                self.error(
+                    item.line("name"),
+                    f"duplicate block name {name!r} (first defined at line {blocks[name].line})",
+                )
                 continue
             if not isinstance(type_, str):
                 self.error(line, f"block {name!r} needs a type")
@@ -182,8 +207,11 @@ class _Loader:
             blocks[name] = BlockSpec(name, type_, cls, resolved, process, line)
         for name, extra in param_overrides.items():
             for param in extra:
-                self.error(1, f"--set {name}.{param}: the graph has no block {name!r}"
-                           f"{_suggest(name, blocks)}")
+                self.error(
+                    1,
+                    f"--set {name}.{param}: the graph has no block {name!r}"
+                    f"{_suggest(name, blocks)}",
+                )
         return blocks
 
     def check_params(self, block: str, cls: Any, params: dict, raw: Any, line: int) -> dict:
@@ -192,8 +220,11 @@ class _Loader:
             where = raw.line(key) if isinstance(raw, LineDict) and key in raw else line
             spec = cls.PARAMS.get(key)
             if spec is None:
-                self.error(where, f"block {block!r} ({cls.__name__}) has no parameter {key!r}"
-                           f"{_suggest(key, cls.PARAMS)}")
+                self.error(
+                    where,
+                    f"block {block!r} ({cls.__name__}) has no parameter {key!r}"
+                    f"{_suggest(key, cls.PARAMS)}",
+                )
                 continue
             try:
                 values[key] = spec.coerce(value)
@@ -236,8 +267,11 @@ class _Loader:
                 out_t = blocks[src[0]].cls.OUTPUTS[src[1]].type
                 in_t = blocks[dst[0]].cls.INPUTS[dst[1]].type
                 if not issubclass(out_t, in_t):
-                    self.error(line, f"type mismatch: {src[0]}.{src[1]} carries {out_t.__name__} "
-                               f"but {dst[0]}.{dst[1]} expects {in_t.__name__}")
+                    self.error(
+                        line,
+                        f"type mismatch: {src[0]}.{src[1]} carries {out_t.__name__} "
+                        f"but {dst[0]}.{dst[1]} expects {in_t.__name__}",
+                    )
                     continue
                 edges.append(EdgeSpec(src[0], src[1], dst[0], dst[1], line=line, **policy))
         return edges
@@ -253,8 +287,11 @@ class _Loader:
         ports = getattr(blocks[block].cls, kind)
         if port not in ports:
             what = "output" if kind == "OUTPUTS" else "input"
-            self.error(line, f"block {block!r} ({blocks[block].type}) has no {what} {port!r}"
-                       f"{_suggest(port, ports)}; its {what}s: {', '.join(ports) or 'none'}")
+            self.error(
+                line,
+                f"block {block!r} ({blocks[block].type}) has no {what} {port!r}"
+                f"{_suggest(port, ports)}; its {what}s: {', '.join(ports) or 'none'}",
+            )
             return None
         return block, port
 
@@ -266,17 +303,30 @@ class _Loader:
             self.error(item.line("policy"), f"policy must be queue or latest, got {policy!r}")
             ok = False
         out["policy"] = policy
-        for key, kind in (("capacity", int), ("max_age_ms", float), ("delay_ms", float),
-                          ("hold", bool)):
+        for key, kind in (
+            ("capacity", int),
+            ("max_age_ms", float),
+            ("delay_ms", float),
+            ("hold", bool),
+        ):
             if key not in item:
                 continue
             value = item[key]
-            good = isinstance(value, bool) if kind is bool else (
-                isinstance(value, (int, float)) and not isinstance(value, bool)
-                and (kind is float or isinstance(value, int)))
+            good = (
+                isinstance(value, bool)
+                if kind is bool
+                else (
+                    isinstance(value, (int, float))
+                    and not isinstance(value, bool)
+                    and (kind is float or isinstance(value, int))
+                )
+            )
             if not good or (kind is not bool and value < 0) or (key == "capacity" and value < 1):
-                self.error(item.line(key), f"{key} must be a {'positive ' if kind is not bool else ''}"
-                           f"{kind.__name__}, got {value!r}")
+                self.error(
+                    item.line(key),
+                    f"{key} must be a {'positive ' if kind is not bool else ''}"
+                    f"{kind.__name__}, got {value!r}",
+                )
                 ok = False
                 continue
             out[key] = kind(value)
@@ -289,9 +339,13 @@ class _Loader:
         return out if ok else None
 
 
-def load_graph(path: str | Path, overrides: dict[str, Any] | None = None,
-               seed: int | None = None, duration_s: float | None = None,
-               text: str | None = None) -> Graph:
+def load_graph(
+    path: str | Path,
+    overrides: dict[str, Any] | None = None,
+    seed: int | None = None,
+    duration_s: float | None = None,
+    text: str | None = None,
+) -> Graph:
     """Load and validate a graph file; raise GraphError listing every problem.
 
     ``overrides`` maps var names, or ``block.param``, to values (from ``--set``).
@@ -302,7 +356,9 @@ def load_graph(path: str | Path, overrides: dict[str, Any] | None = None,
         try:
             text = path.read_text(encoding="utf-8")
         except OSError as exc:
-            raise GraphError([Problem(str(path), 0, f"cannot read graph: {exc.strerror}")]) from None
+            raise GraphError(
+                [Problem(str(path), 0, f"cannot read graph: {exc.strerror}")]
+            ) from None
     ld = _Loader(path, text)
     try:
         doc, duplicates = load(text)
@@ -321,8 +377,10 @@ def load_graph(path: str | Path, overrides: dict[str, Any] | None = None,
             block, _, param = key.partition(".")
             param_overrides.setdefault(block, {})[param] = value
     values = ld.load_vars(doc.get("vars"), var_overrides)
-    top = {k: ld.substitute(doc.get(k), values, doc.line(k))
-           for k in ("clock", "seed", "duration_s", "name", "namespace")}
+    top = {
+        k: ld.substitute(doc.get(k), values, doc.line(k))
+        for k in ("clock", "seed", "duration_s", "name", "namespace")
+    }
     blocks = ld.load_blocks(doc.get("blocks", LineList()), values, param_overrides)
     edges = ld.load_edges(doc.get("connections"), blocks)
 
@@ -334,27 +392,44 @@ def load_graph(path: str | Path, overrides: dict[str, Any] | None = None,
         ld.error(doc.line("seed"), f"seed must be a non-negative integer, got {seed!r}")
         seed = 0
     duration = duration_s if duration_s is not None else top["duration_s"]
-    if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
-                                 or duration <= 0):
+    if duration is not None and (
+        isinstance(duration, bool) or not isinstance(duration, (int, float)) or duration <= 0
+    ):
         ld.error(doc.line("duration_s"), f"duration_s must be a positive number, got {duration!r}")
         duration = None
 
     _check_inputs(ld, blocks, edges)
     for cycle in algebraic_loops(blocks, edges):
         line = min(blocks[b].line for b in cycle)
-        ld.error(line, "algebraic loop through blocks " + " -> ".join(cycle + [cycle[0]])
-                 + ": give one connection of the cycle delay_ms > 0 or hold: true")
+        ld.error(
+            line,
+            "algebraic loop through blocks "
+            + " -> ".join(cycle + [cycle[0]])
+            + ": give one connection of the cycle delay_ms > 0 or hold: true",
+        )
     processes = _load_processes(ld, doc, blocks)
     if clock == "virtual" and len(processes) > 1:
-        ld.error(doc.line("clock"), f"clock: virtual runs in one process, but blocks are placed in "
-                 f"{', '.join(sorted(processes))}: use clock: realtime for several processes")
+        ld.error(
+            doc.line("clock"),
+            f"clock: virtual runs in one process, but blocks are placed in "
+            f"{', '.join(sorted(processes))}: use clock: realtime for several processes",
+        )
     if ld.problems:
         raise GraphError(ld.problems)
     name = top["name"] or path.stem
-    return Graph(name=str(name), path=path, clock=clock, seed=seed,
-                 duration_s=float(duration) if duration is not None else None, vars=values,
-                 blocks=blocks, edges=edges, processes=processes,
-                 namespace=str(top["namespace"] or name), overrides=overrides)
+    return Graph(
+        name=str(name),
+        path=path,
+        clock=clock,
+        seed=seed,
+        duration_s=float(duration) if duration is not None else None,
+        vars=values,
+        blocks=blocks,
+        edges=edges,
+        processes=processes,
+        namespace=str(top["namespace"] or name),
+        overrides=overrides,
+    )
 
 
 def _check_inputs(ld: _Loader, blocks: dict[str, BlockSpec], edges: list[EdgeSpec]) -> None:
@@ -362,8 +437,10 @@ def _check_inputs(ld: _Loader, blocks: dict[str, BlockSpec], edges: list[EdgeSpe
     for block in blocks.values():
         for port, spec in block.cls.INPUTS.items():
             if spec.required and (block.name, port) not in wired:
-                ld.error(block.line, f"required input {block.name}.{port} "
-                         f"({spec.type.__name__}) is not connected")
+                ld.error(
+                    block.line,
+                    f"required input {block.name}.{port} ({spec.type.__name__}) is not connected",
+                )
 
 
 def _load_processes(ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec]) -> dict:

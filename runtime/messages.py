@@ -40,7 +40,8 @@ class Message:
         if previous is not None and previous.__qualname__ != cls.__qualname__:
             raise TypeError(
                 f"message type name {cls.TYPE_NAME!r} is used by both "
-                f"{previous.__module__}.{previous.__qualname__} and {cls.__module__}.{cls.__qualname__}"
+                f"{previous.__module__}.{previous.__qualname__} and "
+                f"{cls.__module__}.{cls.__qualname__}"
             )
         _REGISTRY[cls.TYPE_NAME] = cls
 

@@ -25,8 +25,10 @@ class ProgressLine:
         self._last = (graph_time_s, messages, now)
         wall = now - self.wall0
         factor = graph_time_s / wall if wall > 0 else 0.0
-        self.stream.write(f"\r  graph time {graph_time_s:10.3f} s   x{factor:8.2f} realtime   "
-                          f"{rate:12,.0f} msg/s ")
+        self.stream.write(
+            f"\r  graph time {graph_time_s:10.3f} s   x{factor:8.2f} realtime   "
+            f"{rate:12,.0f} msg/s "
+        )
         self.stream.flush()
         self._shown = True
 
@@ -38,22 +40,29 @@ class ProgressLine:
 
 def summary_table(run: dict[str, Any], metrics: dict[str, float]) -> str:
     """A plain-text summary of a finished run (blocks, edges with losses, metrics)."""
-    lines = [f"run {run['status']}: graph time {run['graph_time_s']:.3f} s in "
-             f"{run['wall_s']:.2f} s wall (x{run['realtime_factor'] or 0:.2f} realtime), "
-             f"{run['messages']:,} messages"]
-    header = f"  {'block':<20} {'type':<22} {'calls':>10} {'median ms':>10} {'p99 ms':>10} " \
-             f"{'share':>6} {'slips':>6}"
+    lines = [
+        f"run {run['status']}: graph time {run['graph_time_s']:.3f} s in "
+        f"{run['wall_s']:.2f} s wall (x{run['realtime_factor'] or 0:.2f} realtime), "
+        f"{run['messages']:,} messages"
+    ]
+    header = (
+        f"  {'block':<20} {'type':<22} {'calls':>10} {'median ms':>10} {'p99 ms':>10} "
+        f"{'share':>6} {'slips':>6}"
+    )
     lines += ["", header, "  " + "-" * (len(header) - 2)]
     for name, row in run["blocks"].items():
-        lines.append(f"  {name:<20} {row['type']:<22} {row['calls']:>10,} {row['median_ms']:>10.4f} "
-                     f"{row['p99_ms']:>10.4f} {row['share']:>6.1%} {row['cycle_slips']:>6}")
-    lossy = {k: v for k, v in run["edges"].items()
-             if v["dropped"] or v["stale"] or v["superseded"]}
+        lines.append(
+            f"  {name:<20} {row['type']:<22} {row['calls']:>10,} {row['median_ms']:>10.4f} "
+            f"{row['p99_ms']:>10.4f} {row['share']:>6.1%} {row['cycle_slips']:>6}"
+        )
+    lossy = {k: v for k, v in run["edges"].items() if v["dropped"] or v["stale"] or v["superseded"]}
     if lossy:
         lines += ["", "  edges that lost messages:"]
         for label, c in lossy.items():
-            lines.append(f"    {label}: dropped {c['dropped']}, stale {c['stale']}, "
-                         f"superseded {c['superseded']}")
+            lines.append(
+                f"    {label}: dropped {c['dropped']}, stale {c['stale']}, "
+                f"superseded {c['superseded']}"
+            )
     if metrics:
         lines += ["", "  metrics:"]
         width = max(len(k) for k in metrics)

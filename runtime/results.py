@@ -23,8 +23,15 @@ def default_out_dir(graph: Graph) -> Path:
 
 def versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
-    for dist in ("ultrafine", "numpy", "eclipse-zenoh", "opencv-python-headless", "filterpy",
-                 "pyyaml", "python-can"):
+    for dist in (
+        "ultrafine",
+        "numpy",
+        "eclipse-zenoh",
+        "opencv-python-headless",
+        "filterpy",
+        "pyyaml",
+        "python-can",
+    ):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
@@ -42,8 +49,13 @@ def host_info() -> dict[str, Any]:
                     break
     except OSError:
         pass
-    return {"hostname": socket.gethostname(), "platform": platform.platform(), "cpu": cpu,
-            "cpus": os.cpu_count(), "python": sys.version.split()[0]}
+    return {
+        "hostname": socket.gethostname(),
+        "platform": platform.platform(),
+        "cpu": cpu,
+        "cpus": os.cpu_count(),
+        "python": sys.version.split()[0],
+    }
 
 
 def block_table(graph: Graph, reports: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -52,10 +64,13 @@ def block_table(graph: Graph, reports: list[dict[str, Any]]) -> dict[str, dict[s
     for rep in reports:
         for name, data in rep["histograms"].items():
             hist = DurationHistogram.from_json(data)
-            rows[name] = {"type": graph.blocks[name].type, "process": rep["process"],
-                          **hist.summary(),
-                          "cycle_slips": rep["cycle_slips"].get(name, 0),
-                          "blocked_reports": rep["blocked"].get(name, 0)}
+            rows[name] = {
+                "type": graph.blocks[name].type,
+                "process": rep["process"],
+                **hist.summary(),
+                "cycle_slips": rep["cycle_slips"].get(name, 0),
+                "blocked_reports": rep["blocked"].get(name, 0),
+            }
     total = sum(r["busy_s"] for r in rows.values()) or 1.0
     for row in rows.values():
         row["share"] = row["busy_s"] / total
@@ -69,8 +84,15 @@ def merge_metrics(reports: list[dict[str, Any]]) -> dict[str, float]:
     return dict(sorted(merged.items()))
 
 
-def write_run(out_dir: Path, graph: Graph, reports: list[dict[str, Any]], wall_s: float,
-              status: str, problems: list[str], started_utc: str | None = None) -> dict[str, Any]:
+def write_run(
+    out_dir: Path,
+    graph: Graph,
+    reports: list[dict[str, Any]],
+    wall_s: float,
+    status: str,
+    problems: list[str],
+    started_utc: str | None = None,
+) -> dict[str, Any]:
     """Write run.json and metrics.json into ``out_dir``; return the run.json content."""
     out_dir.mkdir(parents=True, exist_ok=True)
     graph_time_s = max((r["graph_time_s"] for r in reports), default=0.0)

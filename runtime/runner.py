@@ -58,8 +58,14 @@ class _StopFlag:
             signal.signal(sig, handler)
 
 
-def run_graph(graph: Graph, out_dir: Path, *, quiet: bool = False, stream: TextIO | None = None,
-              handler_deadline_ms: float = 100.0) -> RunOutcome:
+def run_graph(
+    graph: Graph,
+    out_dir: Path,
+    *,
+    quiet: bool = False,
+    stream: TextIO | None = None,
+    handler_deadline_ms: float = 100.0,
+) -> RunOutcome:
     """Run ``graph`` to its end (duration, stop request, signal or failure); write the results."""
     stream = stream if stream is not None else sys.stderr
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
@@ -69,11 +75,17 @@ def run_graph(graph: Graph, out_dir: Path, *, quiet: bool = False, stream: TextI
     if len(graph.processes) == 1:
         reports, user_stop = _run_here(graph, out_dir, progress, problems, handler_deadline_ms)
     else:
-        job = {"graph_path": str(graph.path), "overrides": graph.overrides, "seed": graph.seed,
-               "duration_s": graph.duration_s, "handler_deadline_ms": handler_deadline_ms}
+        job = {
+            "graph_path": str(graph.path),
+            "overrides": graph.overrides,
+            "seed": graph.seed,
+            "duration_s": graph.duration_s,
+            "handler_deadline_ms": handler_deadline_ms,
+        }
         with _StopFlag() as flag:
-            reports, problems = run_processes(graph, job, out_dir, lambda: flag.reason is not None,
-                                              progress.update)
+            reports, problems = run_processes(
+                graph, job, out_dir, lambda: flag.reason is not None, progress.update
+            )
         user_stop = flag.reason
     progress.close()
     wall_s = time.perf_counter() - wall0
@@ -88,8 +100,13 @@ def run_graph(graph: Graph, out_dir: Path, *, quiet: bool = False, stream: TextI
     return RunOutcome(1 if status == "failed" else 0, run, out_dir)
 
 
-def _run_here(graph: Graph, out_dir: Path, progress: ProgressLine, problems: list[str],
-              handler_deadline_ms: float) -> tuple[list[dict[str, Any]], str | None]:
+def _run_here(
+    graph: Graph,
+    out_dir: Path,
+    progress: ProgressLine,
+    problems: list[str],
+    handler_deadline_ms: float,
+) -> tuple[list[dict[str, Any]], str | None]:
     out_dir.mkdir(parents=True, exist_ok=True)
     process = next(iter(graph.processes))
     try:

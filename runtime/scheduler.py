@@ -101,7 +101,7 @@ class Scheduler:
                 self.stop_reason = "nothing left to do"
                 break
             t_us = timed[0][0]
-            if end_us is not None and t_us > end_us:
+            if end_us is not None and t_us >= end_us:
                 clock._now_us = end_us
                 self.stop_reason = "duration reached"
                 break
@@ -109,6 +109,19 @@ class Scheduler:
             clock._now_us = t_us
             fn(arg)
             self.executed += 1
+
+    def drain(self, quiet_s: float = 0.2, limit_s: float = 2.0) -> None:
+        """Real time, after the end: deliver messages still arriving from other processes
+        (no timers run) until none came for ``quiet_s``, or for at most ``limit_s``."""
+        deadline = time.monotonic() + limit_s
+        while time.monotonic() < deadline:
+            while self._ready:
+                fn, arg = self._ready.popleft()
+                fn(arg)
+            try:
+                self._ready.append(self._posted.get(timeout=quiet_s))
+            except queue.Empty:
+                return
 
     def _drain_posted(self) -> None:
         while True:
@@ -126,7 +139,12 @@ class Scheduler:
                 fn(arg)
                 self.executed += 1
             now = clock.now_us()
-            while timed and timed[0][0] <= now and self.stop_reason is None:
+            while (
+                timed
+                and timed[0][0] <= now
+                and self.stop_reason is None
+                and (end_us is None or timed[0][0] < end_us)
+            ):
                 _, _, fn, arg = heapq.heappop(timed)
                 fn(arg)
                 self.executed += 1

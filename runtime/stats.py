@@ -74,8 +74,13 @@ class DurationHistogram:
         """Sparse form for sending between processes."""
         self._flush()
         nz = np.nonzero(self.counts)[0]
-        return {"bins": nz.tolist(), "counts": self.counts[nz].tolist(),
-                "total_ns": self.total_ns, "calls": self.calls, "max_ns": self.max_ns}
+        return {
+            "bins": nz.tolist(),
+            "counts": self.counts[nz].tolist(),
+            "total_ns": self.total_ns,
+            "calls": self.calls,
+            "max_ns": self.max_ns,
+        }
 
     @classmethod
     def from_json(cls, data: dict) -> DurationHistogram:

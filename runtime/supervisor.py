@@ -35,7 +35,9 @@ def plan_endpoints(graph: Graph) -> dict[str, tuple[list[str], list[str]]]:
     listen = {p.name: p.listen or [free_loopback_endpoint()] for p in graph.processes.values()}
     plan = {}
     for p in graph.processes.values():
-        connect = p.connect or [ep for other, eps in listen.items() if other != p.name for ep in eps]
+        connect = p.connect or [
+            ep for other, eps in listen.items() if other != p.name for ep in eps
+        ]
         plan[p.name] = (listen[p.name], connect)
     return plan
 
@@ -86,10 +88,13 @@ class Child:
         self._reader.join(timeout=2.0)
 
 
-def run_processes(graph: Graph, job_base: dict[str, Any], out_dir: Path,
-                  stop_requested: Callable[[], bool],
-                  on_progress: Callable[[float, int], None] | None = None,
-                  ) -> tuple[list[dict[str, Any]], list[str]]:
+def run_processes(
+    graph: Graph,
+    job_base: dict[str, Any],
+    out_dir: Path,
+    stop_requested: Callable[[], bool],
+    on_progress: Callable[[float, int], None] | None = None,
+) -> tuple[list[dict[str, Any]], list[str]]:
     """Run every process of ``graph`` as a child; return (reports, problems)."""
     plan = plan_endpoints(graph)
     children: list[Child] = []
@@ -136,16 +141,31 @@ def run_processes(graph: Graph, job_base: dict[str, Any], out_dir: Path,
     return [c.report for c in children if c.report is not None], problems
 
 
-def _spawn(graph: Graph, name: str, listen: list[str], connect: list[str],
-           job_base: dict[str, Any], out_dir: Path) -> Child:
+def _spawn(
+    graph: Graph,
+    name: str,
+    listen: list[str],
+    connect: list[str],
+    job_base: dict[str, Any],
+    out_dir: Path,
+) -> Child:
     status_r, status_w = os.pipe()
-    job = {**job_base, "process": name, "listen": listen, "connect": connect,
-           "status_fd": status_w, "out_dir": str(out_dir)}
+    job = {
+        **job_base,
+        "process": name,
+        "listen": listen,
+        "connect": connect,
+        "status_fd": status_w,
+        "out_dir": str(out_dir),
+    }
     job_path = out_dir / f".job-{name}.json"
     job_path.write_text(json.dumps(job))
     proc = subprocess.Popen(
         [sys.executable, "-m", "ultrafine.runtime.worker", str(job_path)],
-        stdin=subprocess.PIPE, text=True, pass_fds=(status_w,), start_new_session=True,
+        stdin=subprocess.PIPE,
+        text=True,
+        pass_fds=(status_w,),
+        start_new_session=True,
     )
     os.close(status_w)
     return Child(name, proc, status_r, [b.name for b in graph.blocks_in(name)])

@@ -99,7 +99,12 @@ def encode(msg: Message) -> bytearray:
             }
             offset = _align(offset + arr.nbytes)
         header = json.dumps(
-            {"type": cls.TYPE_NAME, "version": cls.VERSION, "fields": fields, "arrays": array_specs},
+            {
+                "type": cls.TYPE_NAME,
+                "version": cls.VERSION,
+                "fields": fields,
+                "arrays": array_specs,
+            },
             separators=(",", ":"),
         ).encode()
         if len(header) <= header_len_guess:

@@ -25,7 +25,7 @@ from .transport import ZenohTransport
 def _emit(fd: int, event: dict[str, Any]) -> None:
     data = (json.dumps(event) + "\n").encode()
     while data:
-        data = data[os.write(fd, data):]
+        data = data[os.write(fd, data) :]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,8 +66,13 @@ def main(argv: list[str] | None = None) -> int:
 
 def _build(graph: Any, job: dict, transport: ZenohTransport, fd: int) -> ProcessEngine | None:
     try:
-        return ProcessEngine(graph, job["process"], Path(job["out_dir"]), transport=transport,
-                             handler_deadline_ms=job.get("handler_deadline_ms", 100.0))
+        return ProcessEngine(
+            graph,
+            job["process"],
+            Path(job["out_dir"]),
+            transport=transport,
+            handler_deadline_ms=job.get("handler_deadline_ms", 100.0),
+        )
     except Exception as exc:  # a block constructor failed: already printed by the engine
         _emit(fd, {"event": "error", "message": str(exc)})
         return None
@@ -83,8 +88,14 @@ def _watch_stdin(engine: ProcessEngine) -> None:
 def _progress(engine: ProcessEngine, fd: int) -> None:
     while engine.scheduler.stop_reason is None:
         time.sleep(0.5)
-        _emit(fd, {"event": "progress", "graph_time_s": engine.clock.now_s(),
-                   "messages": engine.messages_delivered()})
+        _emit(
+            fd,
+            {
+                "event": "progress",
+                "graph_time_s": engine.clock.now_s(),
+                "messages": engine.messages_delivered(),
+            },
+        )
 
 
 if __name__ == "__main__":

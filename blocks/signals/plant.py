@@ -24,8 +24,8 @@ class FirstOrderPlant(Block):
         self._decay = math.exp(-1.0 / (self.rate_hz * self.tau_s))
 
     @every("rate_hz")
-    def step(self) -> None:
-        self.y.publish(Scalar(t_us=self.clock.now_us(), value=self._y))
+    def step(self, t_us: int) -> None:
+        self.y.publish(Scalar(t_us=t_us, value=self._y))
         u = self.u.latest.value if self.u.latest is not None else 0.0
         target = self.gain * u
         self._y = target + (self._y - target) * self._decay

@@ -20,8 +20,7 @@ class SineSource(Block):
     noise_std = Param(0.0, doc="standard deviation of added white noise", min=0)
 
     @every("rate_hz")
-    def sample(self) -> None:
-        t_us = self.clock.now_us()
+    def sample(self, t_us: int) -> None:
         value = self.offset + self.amplitude * math.sin(2 * math.pi * self.freq_hz * t_us / 1e6)
         if self.noise_std:
             value += self.noise_std * float(self.rng.standard_normal())
@@ -38,7 +37,6 @@ class StepSource(Block):
     after = Param(1.0, doc="value from the step on")
 
     @every("rate_hz")
-    def sample(self) -> None:
-        t_us = self.clock.now_us()
+    def sample(self, t_us: int) -> None:
         value = self.after if t_us >= self.step_s * 1e6 else self.before
         self.out.publish(Scalar(t_us=t_us, value=value))
