@@ -47,6 +47,7 @@ def _load(args: argparse.Namespace):
             args.graph,
             _parse_sets(getattr(args, "set", None) or []),
             seed=getattr(args, "seed", None),
+            extra_expose=getattr(args, "expose", None) or [],
             duration_s=getattr(args, "duration", None),
         )
     except GraphError as exc:
@@ -133,6 +134,13 @@ def build_parser() -> argparse.ArgumentParser:
     graph_args(p, True)
     p.add_argument("--out", help="run folder (default runs/<graph>-<UTC time>/)")
     p.add_argument("--quiet", action="store_true", help="no progress line and no summary table")
+    p.add_argument(
+        "--expose",
+        action="append",
+        default=[],
+        metavar="BLOCK.PORT",
+        help="also publish this output on zenoh for outside subscribers ('all': every output)",
+    )
     p.set_defaults(fn=cmd_run)
 
     p = sub.add_parser("check", help="validate a graph without running it")

@@ -114,6 +114,9 @@ class ProcessEngine:
                 remote_outputs[key] = remote_outputs.get(key, False) or edge.policy == "queue"
             elif dst_here:
                 remote_inputs.setdefault((edge.src, edge.src_port), []).append(inbox)
+        for block, port in self.graph.expose:
+            if block in self.blocks:  # a tap for outside subscribers: never blocks the graph
+                remote_outputs.setdefault((block, port), False)
         if (remote_outputs or remote_inputs) and self.transport is None:
             raise RuntimeError(
                 f"process {self.process!r} has edges to other processes but no transport"

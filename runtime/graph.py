@@ -84,6 +84,11 @@ class Graph:
     processes: dict[str, ProcessSpec]
     namespace: str
     overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
+    expose: list[tuple[str, str]] = dataclasses.field(default_factory=list)
+
+    @property
+    def needs_transport(self) -> bool:
+        return len(self.processes) > 1 or bool(self.expose)
 
     def blocks_in(self, process: str) -> list[BlockSpec]:
         return [b for b in self.blocks.values() if b.process == process]
@@ -99,6 +104,7 @@ class Graph:
             "vars": self.vars,
             "overrides": self.overrides,
             "namespace": self.namespace,
+            "expose": [f"{b}.{p}" for b, p in self.expose],
             "blocks": [
                 {"name": b.name, "type": b.type, "process": b.process, "params": b.params}
                 for b in self.blocks.values()

@@ -42,6 +42,7 @@ TOP_KEYS = (
     "connections",
     "processes",
     "namespace",
+    "expose",
     "description",
 )
 BLOCK_KEYS = ("name", "type", "params", "process", "doc")
@@ -345,10 +346,12 @@ def load_graph(
     seed: int | None = None,
     duration_s: float | None = None,
     text: str | None = None,
+    extra_expose: list[str] | None = None,
 ) -> Graph:
     """Load and validate a graph file; raise GraphError listing every problem.
 
-    ``overrides`` maps var names, or ``block.param``, to values (from ``--set``).
+    ``overrides`` maps var names, or ``block.param``, to values (from ``--set``);
+    ``extra_expose`` adds output ports (``block.port`` or ``all``) to publish on zenoh.
     """
     path = Path(path)
     overrides = dict(overrides or {})
@@ -408,6 +411,7 @@ def load_graph(
             + ": give one connection of the cycle delay_ms > 0 or hold: true",
         )
     processes = _load_processes(ld, doc, blocks)
+    expose = _load_expose(ld, doc, blocks, extra_expose or [])
     if clock == "virtual" and len(processes) > 1:
         ld.error(
             doc.line("clock"),
@@ -429,6 +433,7 @@ def load_graph(
         processes=processes,
         namespace=str(top["namespace"] or name),
         overrides=overrides,
+        expose=expose,
     )
 
 
@@ -465,3 +470,21 @@ def _load_processes(ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec]) ->
             else:
                 setattr(processes[name], key, list(value))
     return processes
+
+
+def _load_expose(
+    ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec], extra: list[str]
+) -> list[tuple[str, str]]:
+    """Output ports published on zenoh for outside subscribers (``all`` for every one)."""
+    node = doc.get("expose") or []
+    refs = (node if isinstance(node, list) else [node]) + list(extra)
+    line = doc.line("expose") if "expose" in doc else 1
+    out: list[tuple[str, str]] = []
+    for ref in refs:
+        if ref == "all":
+            out += [(b.name, p) for b in blocks.values() for p in b.cls.OUTPUTS]
+            continue
+        found = ld.port(ref, blocks, "OUTPUTS", line)
+        if found is not None:
+            out.append(found)
+    return list(dict.fromkeys(out))

@@ -19,7 +19,8 @@ from .engine import BlockFailure, ProcessEngine
 from .graph import Graph
 from .progress import ProgressLine
 from .results import write_run
-from .supervisor import run_processes
+from .supervisor import plan_endpoints, run_processes
+from .transport import ZenohTransport
 
 
 @dataclasses.dataclass
@@ -81,6 +82,7 @@ def run_graph(
             "seed": graph.seed,
             "duration_s": graph.duration_s,
             "handler_deadline_ms": handler_deadline_ms,
+            "expose": [f"{b}.{p}" for b, p in graph.expose],
         }
         with _StopFlag() as flag:
             reports, problems = run_processes(
@@ -109,10 +111,19 @@ def _run_here(
 ) -> tuple[list[dict[str, Any]], str | None]:
     out_dir.mkdir(parents=True, exist_ok=True)
     process = next(iter(graph.processes))
+    transport = None
+    if graph.needs_transport:  # exposed ports: outside subscribers connect to this endpoint
+        listen, connect = plan_endpoints(graph)[process]
+        transport = ZenohTransport(listen, connect)
+        print(f"ultrafine: zenoh listening on {', '.join(listen)}", file=sys.stderr)
     try:
-        engine = ProcessEngine(graph, process, out_dir, handler_deadline_ms=handler_deadline_ms)
+        engine = ProcessEngine(
+            graph, process, out_dir, transport=transport, handler_deadline_ms=handler_deadline_ms
+        )
     except BlockFailure as exc:
         problems.append(str(exc))
+        if transport is not None:
+            transport.close()
         return [], None
     ticker = threading.Thread(target=_tick, args=(engine, progress), daemon=True)
     with _StopFlag(on_stop=engine.scheduler.request_stop) as flag:
@@ -121,6 +132,9 @@ def _run_here(
             engine.run()
         except KeyboardInterrupt:
             engine.scheduler.stop_reason = flag.reason = "stopped by a second SIGINT"
+        finally:
+            if transport is not None:
+                transport.close()
     return [engine.report()], flag.reason
 
 

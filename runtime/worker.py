@@ -33,7 +33,13 @@ def main(argv: list[str] | None = None) -> int:
     job = json.loads(Path(argv[0]).read_text())
     fd = job["status_fd"]
     try:
-        graph = load_graph(job["graph_path"], job["overrides"], job["seed"], job["duration_s"])
+        graph = load_graph(
+            job["graph_path"],
+            job["overrides"],
+            job["seed"],
+            job["duration_s"],
+            extra_expose=job.get("expose", []),
+        )
     except GraphError as exc:
         _emit(fd, {"event": "error", "message": str(exc)})
         return 2
