@@ -80,6 +80,8 @@ class _Loader:
     def __init__(self, path: Path, text: str) -> None:
         self.path, self.text = path, text
         self.problems: list[Problem] = []
+        self.broken: set[str] = set()  # blocks whose type could not be resolved
+        self.wired_inputs: set[tuple[str, str]] = set()
 
     def error(self, line: int, message: str) -> None:
         self.problems.append(Problem(str(self.path), line, message))
@@ -192,6 +194,7 @@ class _Loader:
                 cls = registry.resolve(type_)
             except registry.UnknownBlockType as exc:
                 self.error(item.line("type"), f"block {name!r}: {exc}")
+                self.broken.add(name)  # its connections are not errors of their own
                 continue
             raw = item.get("params") or LineDict()
             if not isinstance(raw, dict):
@@ -263,6 +266,8 @@ class _Loader:
             policy = self.policy(item)
             for target in targets:
                 dst = self.port(target, blocks, "INPUTS", item.line("to"))
+                if dst is not None:
+                    self.wired_inputs.add(dst)  # even if the edge is bad: no second error
                 if src is None or dst is None or policy is None:
                     continue
                 out_t = blocks[src[0]].cls.OUTPUTS[src[1]].type
@@ -282,6 +287,8 @@ class _Loader:
             self.error(line, f"expected block.port, got {ref!r}")
             return None
         block, port = ref.split(".")
+        if block in self.broken:
+            return None
         if block not in blocks:
             self.error(line, f"unknown block {block!r} in {ref!r}{_suggest(block, blocks)}")
             return None
@@ -438,7 +445,7 @@ def load_graph(
 
 
 def _check_inputs(ld: _Loader, blocks: dict[str, BlockSpec], edges: list[EdgeSpec]) -> None:
-    wired = {(e.dst, e.dst_port) for e in edges}
+    wired = {(e.dst, e.dst_port) for e in edges} | ld.wired_inputs
     for block in blocks.values():
         for port, spec in block.cls.INPUTS.items():
             if spec.required and (block.name, port) not in wired:

@@ -1,0 +1,131 @@
+"""Graphs split over real processes talking over zenoh: same results, clean stops, crashes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+
+
+def ultrafine(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    return subprocess.run(CLI + list(args), capture_output=True, text=True, timeout=timeout)
+
+
+def test_split_graph_gives_the_metrics_of_the_one_process_graph(tmp_path, repo):
+    one, two = tmp_path / "one", tmp_path / "two"
+    r1 = ultrafine("run", str(repo / "graphs/demo-one-process.yaml"), "--out", str(one), "--quiet")
+    r2 = ultrafine("run", str(repo / "graphs/demo-two-process.yaml"), "--out", str(two), "--quiet")
+    assert r1.returncode == 0, r1.stderr
+    assert r2.returncode == 0, r2.stderr
+    m1, m2 = (
+        json.loads((one / "metrics.json").read_text()),
+        json.loads((two / "metrics.json").read_text()),
+    )
+    assert m1 == m2 and m1["out_count"] == 400
+    run = json.loads((two / "run.json").read_text())
+    assert {b["process"] for b in run["blocks"].values()} == {"ground", "payload"}
+    assert run["edges"]["source.out -> gain.inp"]["delivered"] == 400
+
+
+def _start(args: list[str], tmp_path) -> subprocess.Popen:
+    return subprocess.Popen(CLI + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _children_of(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_every_process_and_keeps_results(tmp_path, repo, sig):
+    out = tmp_path / "run"
+    proc = _start(
+        [
+            "run",
+            str(repo / "graphs/demo-two-process.yaml"),
+            "--set",
+            "duration_s=60",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        tmp_path,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while len(_children_of(proc.pid)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        children = _children_of(proc.pid)
+        assert len(children) == 2
+        time.sleep(2.0)
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        proc.wait(timeout=10)
+        assert time.monotonic() - t0 < 5.0
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, proc.stderr.read()
+    for pid in children:
+        assert not os.path.exists(f"/proc/{pid}") or _is_zombie(pid)
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "stopped"
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["out_count"] > 100  # the statistics block was stopped and flushed
+
+
+def _is_zombie(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] == "Z"
+    except OSError:
+        return True
+
+
+def test_single_process_realtime_run_stops_on_sigint(tmp_path, repo):
+    out = tmp_path / "run"
+    graph = tmp_path / "rt.yaml"
+    graph.write_text(
+        (repo / "graphs/demo-one-process.yaml")
+        .read_text()
+        .replace("clock: virtual", "clock: realtime")
+    )
+    proc = _start(
+        ["run", str(graph), "--set", "duration_s=60", "--out", str(out), "--quiet"], tmp_path
+    )
+    try:
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=10)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0
+    assert json.loads((out / "run.json").read_text())["status"] == "stopped"
+    assert json.loads((out / "metrics.json").read_text())["out_count"] > 100
+
+
+def test_a_child_that_dies_is_reported_by_name(tmp_path):
+    graph = tmp_path / "crash.yaml"
+    graph.write_text(
+        "clock: realtime\nduration_s: 30\nblocks:\n"
+        "  - {name: src, type: SineSource, process: a}\n"
+        "  - {name: victim, type: 'tests_blocks:Fail', process: b,"
+        " params: {at_s: 0.5, how: sigkill}}\n"
+        "  - {name: stats, type: SignalStats, process: a}\n"
+        "connections:\n  - {from: src.out, to: [victim.inp, stats.inp]}\n"
+    )
+    out = tmp_path / "run"
+    t0 = time.monotonic()
+    result = ultrafine("run", str(graph), "--out", str(out), "--quiet", timeout=60)
+    assert time.monotonic() - t0 < 20
+    assert result.returncode == 1
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "failed"
+    assert "process 'b' (blocks: victim) was killed by signal 9" in run["problems"]
+    assert json.loads((out / "metrics.json").read_text())["signal_count"] > 10
