@@ -86,14 +86,13 @@ def test_unknown_ports_name_the_ports(tmp_path):
 
 
 def test_port_type_mismatch_names_both_types(tmp_path):
-    text = GOOD + "  - {from: src.out, to: plant.u}\n" + "".join([])
-    text = text.replace(
-        "blocks:\n",
-        "blocks:\n  - {name: plant, type: FirstOrderPlant}\n  - {name: txt, type: 'tests_blocks:TextSource'}\n",
+    extra = (
+        "  - {name: plant, type: FirstOrderPlant}\n"
+        "  - {name: txt, type: 'tests_blocks:TextSource'}\n"
     )
-    text += "  - {from: txt.out, to: plant.u}\n"
-    msgs = problems(tmp_path, text)
-    assert any("type mismatch: txt.out carries Text but plant.u expects Scalar" in m for m in msgs)
+    text = GOOD.replace("blocks:\n", "blocks:\n" + extra) + "  - {from: txt.out, to: plant.u}\n"
+    (msg,) = problems(tmp_path, text)
+    assert msg.endswith(":22: type mismatch: txt.out carries Text but plant.u expects Scalar")
 
 
 def test_duplicate_block_name(tmp_path):
