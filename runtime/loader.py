@@ -168,6 +168,7 @@ class _Loader:
         self, node: Any, values: dict[str, Any], param_overrides: dict[str, dict[str, Any]]
     ) -> dict[str, BlockSpec]:
         blocks: dict[str, BlockSpec] = {}
+        first_line: dict[str, int] = {}
         if not isinstance(node, list):
             self.error(getattr(node, "start_line", 1), "blocks must be a list")
             return blocks
@@ -181,12 +182,13 @@ class _Loader:
             if not isinstance(name, str) or not name.isidentifier():
                 self.error(line, f"block name must be an identifier, got {name!r}")
                 continue
-            if name in blocks:
+            if name in first_line:
                 self.error(
                     item.line("name"),
-                    f"duplicate block name {name!r} (first defined at line {blocks[name].line})",
+                    f"duplicate block name {name!r} (first defined at line {first_line[name]})",
                 )
                 continue
+            first_line[name] = line
             if not isinstance(type_, str):
                 self.error(line, f"block {name!r} needs a type")
                 continue

@@ -1,0 +1,108 @@
+"""The ultrafine command line, run as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+
+
+def ultrafine(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(CLI + list(args), capture_output=True, text=True, timeout=60)
+
+
+def test_version():
+    result = ultrafine("--version")
+    assert result.returncode == 0 and result.stdout.startswith("ultrafine ")
+
+
+def test_check_ok_and_errors_exit_2_with_file_and_line(tmp_path, repo):
+    ok = ultrafine("check", str(repo / "graphs/demo-feedback.yaml"))
+    assert ok.returncode == 0 and ": ok (" in ok.stdout
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("blocks:\n  - {name: a, type: Gainn}\n  - {name: a, type: Gain}\n")
+    result = ultrafine("check", str(bad))
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert f"{bad}:2: block 'a': unknown block type 'Gainn' (did you mean 'Gain'?)" in lines
+    assert f"{bad}:3: duplicate block name 'a' (first defined at line 2)" in lines
+    assert lines[-1] == f"ultrafine: 2 errors in {bad}"
+    assert "Traceback" not in result.stderr
+
+
+def test_set_needs_name_equals_value(repo):
+    result = ultrafine("check", str(repo / "graphs/demo-feedback.yaml"), "--set", "kp")
+    assert result.returncode == 2 and "--set expects NAME=VALUE" in result.stderr
+
+
+def test_set_overrides_reach_the_run(tmp_path, repo):
+    out = tmp_path / "run"
+    result = ultrafine(
+        "run",
+        str(repo / "graphs/demo-feedback.yaml"),
+        "--set",
+        "kp=9",
+        "--set",
+        "plant.tau_s=0.05",
+        "--duration",
+        "3",
+        "--seed",
+        "4",
+        "--out",
+        str(out),
+    )
+    assert result.returncode == 0, result.stderr
+    assert "tracking_error_mean" in result.stdout and "median ms" in result.stdout
+    run = json.loads((out / "run.json").read_text())
+    params = {b["name"]: b["params"] for b in run["graph"]["blocks"]}
+    assert params["controller"]["k"] == 9.0 and params["plant"]["tau_s"] == 0.05
+    assert run["graph_time_s"] == 3.0 and run["seed"] == 4
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert abs(metrics["tracking_error_mean"] - 0.1) < 1e-6
+
+
+def test_blocks_json_describes_ports_and_params():
+    result = ultrafine("blocks", "--json")
+    assert result.returncode == 0
+    blocks = json.loads(result.stdout)
+    gain = blocks["Gain"]
+    assert gain["inputs"]["inp"]["type"] == "ultrafine/Scalar"
+    assert gain["outputs"]["out"]["type"] == "ultrafine/Scalar"
+    assert gain["params"]["k"] == {
+        "type": "float",
+        "doc": "gain",
+        "unit": "",
+        "required": False,
+        "default": 1.0,
+    }
+    assert blocks["SineSource"]["params"]["rate_hz"]["unit"] == "Hz"
+    assert blocks["SineSource"]["params"]["rate_hz"]["gt"] == 0
+    text = ultrafine("blocks").stdout
+    assert "Gain: Multiply a signal by a constant" in text
+
+
+def test_graph_diagrams_show_processes_as_clusters(repo):
+    path = str(repo / "graphs/demo-two-process.yaml")
+    mermaid = ultrafine("graph", path, "--format", "mermaid").stdout
+    assert mermaid.startswith("flowchart LR")
+    assert 'subgraph ground["process ground"]' in mermaid and "source -->" in mermaid
+    dot = ultrafine("graph", path, "--format", "dot").stdout
+    assert 'subgraph "cluster_payload"' in dot and '"source" -> "gain"' in dot
+    loop = ultrafine("graph", str(repo / "graphs/demo-feedback.yaml")).stdout
+    assert "controller -.->" in loop  # the hold edge that breaks the cycle is dashed
+
+
+def test_default_out_dir_is_under_runs(tmp_path, repo):
+    result = subprocess.run(
+        CLI + ["run", str(repo / "graphs/demo-feedback.yaml"), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0
+    (folder,) = (tmp_path / "runs").iterdir()
+    assert folder.name.startswith("demo-feedback-") and folder.name.endswith("Z")
+    assert (folder / "run.json").exists() and (folder / "metrics.json").exists()
