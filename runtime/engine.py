@@ -11,7 +11,6 @@ import sys
 import threading
 import time
 import traceback
-import zlib
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,7 @@ from .block import Block
 from .edges import Inbox
 from .graph import Graph
 from .scheduler import RealtimeClock, Scheduler, VirtualClock
+from .seeding import block_rng
 from .stats import DurationHistogram
 from .wire import WireError, decode, encode
 
@@ -39,9 +39,7 @@ class RunContext:
         self.out_dir = engine.out_dir
 
     def rng_for(self, block_name: str) -> np.random.Generator:
-        # crc32, not hash(): Python salts str hashes per process.
-        seq = np.random.SeedSequence([self._engine.graph.seed, zlib.crc32(block_name.encode())])
-        return np.random.default_rng(seq)
+        return block_rng(self._engine.graph.seed, block_name)
 
     def metric(self, name: str, value: float) -> None:
         self._engine.metrics[name] = float(value)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import textwrap
 
 import pytest
+
 from ultrafine.runtime.loader import GraphError, load_graph
 
 GOOD = """\
