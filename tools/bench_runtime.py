@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import tempfile
 import time
@@ -26,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.loader import load_graph
 from ultrafine.runtime.messages import Blob
@@ -37,9 +37,9 @@ STAMPS = ("perf_counter_ns", "monotonic_ns")
 MB = 1_000_000
 HERE = "ultrafine.tools.bench_runtime"
 # name -> (label, unit, target, "max" if the value must stay at or below it else "min")
-TARGETS: dict[str, tuple[str, str, float, str]] = {
+TARGETS: dict[str, tuple[str, str, float | None, str]] = {
     "hop_median_us": ("in-process hop, median", "us", 10.0, "max"),
-    "hop_p99_us": ("in-process hop, p99", "us", math.nan, "max"),
+    "hop_p99_us": ("in-process hop, p99", "us", None, "max"),
     "two_process_p50_us": ("2 processes, small msg, p50", "us", 300.0, "max"),
     "two_process_p99_us": ("2 processes, small msg, p99", "us", 1000.0, "max"),
     "throughput_1mb_mb_s": ("2 processes, 1 MB msgs", "MB/s", 200.0, "min"),
@@ -54,13 +54,18 @@ class StampSource(Block):
     burst = Param(1, doc="messages per tick", min=1)
     payload_bytes = Param(0, doc="uint8 payload per message (0: none)", unit="B", min=0)
     stamp = Param("monotonic_ns", doc="time function that stamps sent_ns", choices=STAMPS)
+    prefix = Param("bench", doc="metric name prefix: <prefix>_sent counts what was published")
 
     def start(self) -> None:
         self._now = getattr(time, self.stamp)
         self._data = np.ones(self.payload_bytes, np.uint8) if self.payload_bytes else None
 
+    def stop(self) -> None:
+        self.metric(f"{self.prefix}_sent", self.out.count)
+
     @every("rate_hz")
     def send(self, t_us: int) -> None:
+        """Publish ``burst`` messages, stamping each just before it is published."""
         out, now, data = self.out, self._now, self._data
         for _ in range(self.burst):
             out.publish(Blob(t_us=t_us, data=data, sent_ns=now()))
@@ -77,12 +82,15 @@ class StampSink(Block):
     def start(self) -> None:
         self._now = getattr(time, self.stamp)
         self._after_us = int(round(self.after_s * 1e6))
+        self._received = 0
         self._lat_ns: list[int] = []
         self._arrivals: list[tuple[int, int]] = []  # (stamp ns, payload bytes)
 
     @on(inp)
     def receive(self, msg: Blob) -> None:
+        """Stamp the arrival first, then keep the latency and the payload size."""
         now = self._now()  # first thing in the handler
+        self._received += 1
         if msg.t_us < self._after_us:
             return
         self._lat_ns.append(now - msg.sent_ns)
@@ -90,6 +98,7 @@ class StampSink(Block):
 
     def stop(self) -> None:
         p, lat_us = self.prefix, np.asarray(self._lat_ns, dtype=np.float64) / 1e3
+        self.metric(f"{p}_received", self._received)
         self.metric(f"{p}_count", lat_us.size)
         if lat_us.size:
             self.metric(f"{p}_p50_us", float(np.median(lat_us)))
@@ -111,7 +120,7 @@ def run_bench_graph(
         "clock": "realtime" if two_process else "virtual",
         "duration_s": duration_s,
         "blocks": [
-            {"name": "src", "type": f"{HERE}:StampSource", "params": source},
+            {"name": "src", "type": f"{HERE}:StampSource", "params": {"prefix": name, **source}},
             {"name": "sink", "type": f"{HERE}:StampSink", "params": {"prefix": name, **sink}},
         ],
         "connections": [{"from": "src.out", "to": "sink.inp"}],
@@ -151,22 +160,26 @@ def measure(quick: bool, work: Path) -> tuple[dict[str, float], dict[str, int]]:
         True,
         work,
     )
-    values = {
-        "hop_median_us": hop.get("hop_p50_us", math.nan),
-        "hop_p99_us": hop.get("hop_p99_us", math.nan),
-        "two_process_p50_us": small.get("two_process_p50_us", math.nan),
-        "two_process_p99_us": small.get("two_process_p99_us", math.nan),
-        "throughput_1mb_mb_s": big.get("throughput_mb_s", math.nan),
+    metrics = {**hop, **small, **big}
+    names = {
+        "hop_median_us": "hop_p50_us",
+        "hop_p99_us": "hop_p99_us",
+        "two_process_p50_us": "two_process_p50_us",
+        "two_process_p99_us": "two_process_p99_us",
+        "throughput_1mb_mb_s": "throughput_mb_s",
     }
-    counts = {f"{k}_messages": int(m.get(f"{k}_count", 0)) for k, m in
-              (("hop", hop), ("two_process", small), ("throughput", big))}
+    missing = [metric for metric in names.values() if metric not in metrics]
+    if missing:
+        raise RuntimeError(f"no result for {missing}; metrics: {metrics}")
+    values = {name: metrics[metric] for name, metric in names.items()}
+    counts = {k: int(v) for k, v in metrics.items() if k.endswith(("_sent", "_received", "_count"))}
     return values, counts
 
 
 def verdict(name: str, value: float) -> str:
     """'ok', 'MISSED' or '-' (no target) for one measurement."""
     _, _, target, sense = TARGETS[name]
-    if math.isnan(target):
+    if target is None:
         return "-"
     good = value <= target if sense == "max" else value >= target
     return "ok" if good else "MISSED"
@@ -179,14 +192,18 @@ def report(values: dict[str, float], counts: dict[str, int], host: dict, vers: d
         f"python {vers['python']}, numpy {vers.get('numpy', '?')}, "
         f"zenoh {vers.get('eclipse-zenoh', '?')}, ultrafine {vers.get('ultrafine', '?')}",
         "",
-        f"{'measurement':<32}{'value':>12}  {'target':<14}{'':>6}",
+        f"{'measurement':<32}{'value':>9} {'':<5}{'target':<14}{'':>6}".rstrip(),
     ]
     for name, (label, unit, target, sense) in TARGETS.items():
-        goal = "" if math.isnan(target) else f"{'<=' if sense == 'max' else '>='} {target:g} {unit}"
+        goal = "" if target is None else f"{'<=' if sense == 'max' else '>='} {target:g} {unit}"
         lines.append(
-            f"{label:<32}{values[name]:>9.1f} {unit:<4}{goal:<14}{verdict(name, values[name]):>6}"
+            f"{label:<32}{values[name]:>9.1f} {unit:<5}{goal:<14}{verdict(name, values[name]):>6}"
         )
-    lines.append("messages measured: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    per_bench = [
+        f"{b} " + "/".join(str(counts.get(f"{b}_{k}", 0)) for k in ("sent", "received", "count"))
+        for b in ("hop", "two_process", "throughput")
+    ]
+    lines.append("messages sent/received/measured after warm-up: " + ", ".join(per_bench))
     return "\n".join(lines)
 
 
@@ -211,9 +228,10 @@ def main(argv: list[str]) -> int:
             "versions": vers,
             "measurements": values,
             "counts": counts,
-            "targets": {k: {"value": t[2], "unit": t[1], "bound": t[3]} for k, t in TARGETS.items()},
+            "targets": {
+                k: {"value": t[2], "unit": t[1], "bound": t[3]} for k, t in TARGETS.items()
+            },
             "verdicts": {k: verdict(k, v) for k, v in values.items()},
         }
-        text = json.dumps(out, indent=2, allow_nan=True)
-        Path(args.json).write_text(text + "\n", encoding="utf-8")
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     return 0

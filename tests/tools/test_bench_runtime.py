@@ -1,0 +1,25 @@
+"""``ultrafine bench runtime --quick`` runs end to end and reports every number."""
+
+from __future__ import annotations
+
+import json
+import math
+
+from ultrafine.tools.bench_runtime import TARGETS, main
+
+
+def test_quick_bench_reports_positive_finite_numbers(tmp_path, capsys):
+    out = tmp_path / "b.json"
+    assert main(["--quick", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    measurements = data["measurements"]
+    assert set(measurements) == set(TARGETS)
+    for name, value in measurements.items():
+        assert isinstance(value, (int, float)), name
+        assert math.isfinite(value) and value > 0, (name, value)
+    for name, count in data["counts"].items():
+        assert count > 0, name
+    assert set(data["verdicts"].values()) <= {"ok", "MISSED", "-"}
+    assert data["host"]["cpus"] and data["versions"]["python"]
+    printed = capsys.readouterr().out
+    assert all(label in printed for label, *_ in TARGETS.values())
