@@ -21,6 +21,7 @@ without a handler (or wired with ``hold: true``) is sampled, not reacted to.
 from __future__ import annotations
 
 import dataclasses
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -37,6 +38,7 @@ class Input:
     type: type[Message]
     doc: str = ""
     required: bool = True
+    keep: int = 1  # how many of the newest messages ``history`` holds
     name: str = ""
 
     def __set_name__(self, owner: type, name: str) -> None:
@@ -92,15 +94,25 @@ def every(rate_hz: float | str) -> Callable[[Callable], Callable]:
 
 
 class BoundInput:
-    """An input port of a running block: the newest message and when it arrived."""
+    """An input port of a running block: the newest message, when it arrived, and (with
+    ``Input(keep=N)``) the N newest messages in ``history``, oldest first."""
 
-    __slots__ = ("name", "latest", "received_us", "count")
+    __slots__ = ("name", "latest", "received_us", "count", "history")
 
-    def __init__(self, name: str) -> None:
+    def __init__(self, name: str, keep: int = 1) -> None:
         self.name = name
         self.latest: Message | None = None
         self.received_us: int | None = None
         self.count = 0
+        self.history: deque[Message] | None = deque(maxlen=keep) if keep > 1 else None
+
+    def accept(self, msg: Message, now_us: int) -> None:
+        """Record an arrival (called by the runtime before the handler, if any, runs)."""
+        self.latest = msg
+        self.received_us = now_us
+        self.count += 1
+        if self.history is not None:
+            self.history.append(msg)
 
 
 class BoundOutput:
@@ -164,7 +176,7 @@ class Block:
     def __init__(self, name: str, params: dict[str, Any] | None = None, *, context: Any = None):
         self.name = name
         self._params = self.resolve_params(params or {})
-        self._inputs = {n: BoundInput(n) for n in self.INPUTS}
+        self._inputs = {n: BoundInput(n, p.keep) for n, p in self.INPUTS.items()}
         self._outputs = {n: BoundOutput(n, p.type) for n, p in self.OUTPUTS.items()}
         self._context = context
         self.clock = context.clock if context is not None else None
@@ -202,6 +214,10 @@ class Block:
     def metric(self, name: str, value: float) -> None:
         """Publish an evaluation result into the run's metrics.json."""
         self._context.metric(name, value)
+
+    def warn(self, message: str) -> None:
+        """Report a problem that does not stop the run (shown, and kept in run.json)."""
+        self._context.warn(f"block {self.name!r}: {message}")
 
     def stop_graph(self) -> None:
         """Ask the runtime to end the run after the current handler."""

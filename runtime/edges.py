@@ -85,10 +85,7 @@ class Inbox:
         if self.max_age_us is not None and now - msg.t_us > self.max_age_us:
             self.counters.stale += 1
             return
-        port = self.port
-        port.latest = msg
-        port.received_us = now
-        port.count += 1
+        self.port.accept(msg, now)
         self.counters.delivered += 1
         if self.handler is not None:
             self.handler(msg)

@@ -47,6 +47,10 @@ class RunContext:
     def request_stop(self, reason: str) -> None:
         self._engine.scheduler.request_stop(reason)
 
+    def warn(self, message: str) -> None:
+        print(f"ultrafine: warning: {message}", file=sys.stderr)
+        self._engine.warnings.append(message)
+
 
 class BlockFailure(RuntimeError):
     """A block's handler or hook raised; the run stops and reports it by name."""
@@ -71,6 +75,7 @@ class ProcessEngine:
         self.transport = transport
         self.metrics: dict[str, float] = {}
         self.failures: list[str] = []
+        self.warnings: list[str] = []
         self.handler_deadline_ns = int(handler_deadline_ms * 1e6)
         self.current: tuple[str, str, int] | None = None  # block, handler, start ns
         self.blocked: dict[str, int] = {}
@@ -260,6 +265,7 @@ class ProcessEngine:
             "wall_s": self.wall_s,
             "stop_reason": self.scheduler.stop_reason,
             "failures": self.failures,
+            "warnings": self.warnings,
             "metrics": self.metrics,
             "messages": self.messages_delivered(),
             "histograms": {name: h.to_json() for name, h in self.stats.items()},

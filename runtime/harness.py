@@ -28,6 +28,7 @@ class _HarnessContext:
         self.seed = seed
         self.metrics: dict[str, float] = {}
         self.stop_requested: str | None = None
+        self.warnings: list[str] = []
 
     def rng_for(self, name: str):
         return block_rng(self.seed, name)
@@ -37,6 +38,9 @@ class _HarnessContext:
 
     def request_stop(self, reason: str) -> None:
         self.stop_requested = reason
+
+    def warn(self, message: str) -> None:
+        self.warnings.append(message)
 
 
 class BlockHarness:
@@ -87,9 +91,7 @@ class BlockHarness:
         if port not in self.block.INPUTS:
             raise KeyError(f"{type(self.block).__name__} has no input {port!r}")
         self._at(msg.t_us if at_us is None else at_us)
-        bound = self.block._inputs[port]
-        bound.latest, bound.received_us = msg, self.now_us
-        bound.count += 1
+        self.block._inputs[port].accept(msg, self.now_us)
         method = self.block.HANDLERS.get(port)
         if method is not None:
             getattr(self.block, method)(msg)

@@ -104,6 +104,7 @@ def write_run(
         "seed": graph.seed,
         "status": status,
         "problems": problems,
+        "warnings": [w for r in reports for w in r.get("warnings", [])],
         "versions": versions(),
         "host": host_info(),
         "started_utc": started_utc,

@@ -97,6 +97,8 @@ def run_processes(
 ) -> tuple[list[dict[str, Any]], list[str]]:
     """Run every process of ``graph`` as a child; return (reports, problems)."""
     plan = plan_endpoints(graph)
+    for name, (listen, _) in plan.items():
+        print(f"ultrafine: process {name} zenoh listening on {', '.join(listen)}", file=sys.stderr)
     children: list[Child] = []
     problems: list[str] = []
     out_dir.mkdir(parents=True, exist_ok=True)

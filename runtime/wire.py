@@ -11,8 +11,9 @@ Layout of one encoded message, all integers little-endian::
 The header is ``{"type": TYPE_NAME, "version": N, "fields": {...}, "arrays":
 {name: {"dtype": ..., "shape": [...], "offset": O, "nbytes": B}}}``. ``dtype`` is a
 numpy type string such as ``"<f8"``, or for structured arrays a dict
-``{"names": [...], "formats": [...], "offsets": [...], "itemsize": n}`` that
-``numpy.dtype`` accepts as it is. No pickle, ever: only JSON and raw buffers.
+``{"names": [...], "formats": [...], "offsets": [...], "itemsize": n}`` for
+``numpy.dtype`` (a sub-array format is written ``[base, shape]``: make it a tuple).
+No pickle, ever: only JSON and raw buffers.
 Decoding returns arrays that are read-only views into the received buffer.
 """
 
@@ -45,7 +46,7 @@ def _dtype_to_json(dtype: np.dtype) -> Any:
     formats = []
     for name in names:
         field = dtype.fields[name][0]
-        if field.hasobject or field.fields is not None:
+        if field.hasobject or field.base.fields is not None:  # nested records, even in sub-arrays
             raise WireError(f"structured field {name!r} of dtype {field} cannot be encoded")
         formats.append([field.base.str, list(field.shape)] if field.shape else field.str)
     offsets = [dtype.fields[name][1] for name in names]
@@ -62,7 +63,10 @@ def _dtype_from_json(spec: Any) -> np.dtype:
 def _plain(value: Any, where: str) -> Any:
     """Convert numpy scalars and tuples to JSON-able Python values."""
     if isinstance(value, np.generic):
-        return value.item()
+        item = value.item()
+        if not isinstance(item, (bool, int, float, str)):
+            raise WireError(f"{where}: numpy {value.dtype} values cannot be encoded")
+        return item
     if isinstance(value, tuple):
         return [_plain(v, where) for v in value]
     if isinstance(value, list):
@@ -82,7 +86,8 @@ def encode(msg: Message) -> bytearray:
     for f in dataclasses.fields(msg):
         value = getattr(msg, f.name)
         if isinstance(value, np.ndarray):
-            arrays.append((f.name, np.ascontiguousarray(value)))
+            # ascontiguousarray makes 0-d arrays 1-d: keep the shape
+            arrays.append((f.name, np.ascontiguousarray(value).reshape(value.shape)))
         else:
             fields[f.name] = _plain(value, f"{cls.TYPE_NAME}.{f.name}")
     array_specs: dict[str, dict[str, Any]] = {}
@@ -149,35 +154,60 @@ def decode_header(buf: bytes | bytearray | memoryview) -> dict[str, Any]:
 def decode(buf: bytes | bytearray | memoryview) -> Message:
     """Decode one message; array fields are read-only views into ``buf``."""
     header = decode_header(buf)
-    type_name = header["type"]
+    type_name, version = header["type"], header["version"]
+    if not isinstance(type_name, str):
+        raise WireError(f"header: type must be a string, got {type_name!r}")
     try:
         cls = message_type(type_name)
     except KeyError:
         raise WireError(f"unknown message type {type_name!r}") from None
-    if header["version"] != cls.VERSION:
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise WireError(f"header: {type_name} version must be an integer, got {version!r}")
+    if version != cls.VERSION:
         raise WireError(
-            f"{type_name} version {header['version']} on the wire, this reader knows "
-            f"version {cls.VERSION}"
+            f"{type_name} version {version} on the wire, this reader knows version {cls.VERSION}"
         )
+    if not isinstance(header["fields"], dict) or not isinstance(header["arrays"], dict):
+        raise WireError("header: fields and arrays must be objects")
     values = dict(header["fields"])
     for name, spec in header["arrays"].items():
-        try:
-            dtype = _dtype_from_json(spec["dtype"])
-            shape = tuple(spec["shape"])
-            count = int(np.prod(shape, dtype=np.int64))
-            if spec["offset"] + count * dtype.itemsize > len(buf):
-                raise WireError(
-                    f"byte {spec['offset']}: array {name!r} of {count * dtype.itemsize} bytes "
-                    f"runs past the end of a {len(buf)}-byte payload"
-                )
-            arr = np.frombuffer(buf, dtype=dtype, count=count, offset=spec["offset"])
-        except (KeyError, TypeError, ValueError) as exc:
-            if isinstance(exc, WireError):
-                raise
-            raise WireError(f"array {name!r}: bad descriptor {spec!r} ({exc})") from None
-        values[name] = arr.reshape(shape)
+        if name in values:
+            raise WireError(f"header: {name!r} is both a field and an array")
+        values[name] = _array(buf, name, spec)
     known = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - known)
     if unknown:
         raise WireError(f"{type_name} has no fields {unknown}")
     return cls(**values)
+
+
+def _array(buf: bytes | bytearray | memoryview, name: str, spec: Any) -> np.ndarray:
+    """The read-only view of one array described in the header, after checking it fits."""
+    try:
+        dtype = _dtype_from_json(spec["dtype"])
+        shape = tuple(spec["shape"])
+        offset, nbytes = spec["offset"], spec["nbytes"]
+        if not all(isinstance(d, int) and not isinstance(d, bool) and d >= 0 for d in shape):
+            raise WireError(f"array {name!r}: shape must be non-negative integers, got {shape}")
+        if not isinstance(offset, int) or offset < 0:
+            raise WireError(f"array {name!r}: bad offset {offset!r}")
+        count = 1
+        for d in shape:
+            count *= d  # Python ints: no overflow
+        if count * dtype.itemsize != nbytes:
+            raise WireError(
+                f"array {name!r}: shape {list(shape)} of {dtype} is "
+                f"{count * dtype.itemsize} bytes, header says {nbytes}"
+            )
+        if offset + nbytes > len(buf):
+            raise WireError(
+                f"byte {offset}: array {name!r} of {nbytes} bytes runs past the end of a "
+                f"{len(buf)}-byte payload"
+            )
+        arr = np.frombuffer(buf, dtype=dtype, count=count, offset=offset).reshape(shape)
+    except WireError:
+        raise
+    except (KeyError, TypeError, ValueError) as exc:
+        raise WireError(f"array {name!r}: bad descriptor {spec!r} ({exc})") from None
+    arr.flags.writeable = False
+    return arr

@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from ultrafine.runtime.block import Block, Output, every
 from ultrafine.runtime.messages import Blob, Message, Vector, message
 from ultrafine.runtime.params import Param
@@ -32,20 +33,16 @@ class StarTable(Message):
 
 
 class WireSource(Block):
-    """Publishes a StarTable, a Vector and a Blob per tick; frame k has k % 4 + 1 stars."""
+    """Publishes a StarTable, a Vector and a Blob at tick k (t = k / rate_hz): k % 4 + 1 stars."""
 
     table = Output(StarTable, doc="k % 4 + 1 stars, star i at x = i, y = 2 i, id = 100 + i")
     vec = Output(Vector, doc="[k, 0.5, -1.0]")
     blob = Output(Blob, doc="bytes 0..15")
     rate_hz = Param(20.0, doc="tick rate", unit="Hz", gt=0)
 
-    def start(self) -> None:
-        self._k = 0
-
     @every("rate_hz")
     def tick(self, t_us: int) -> None:
-        k = self._k
-        self._k += 1
+        k = round(t_us * self.rate_hz / 1e6)  # from the tick's time: skipped ticks keep it exact
         n = k % 4 + 1
         stars = np.zeros(n, STAR_DTYPE)
         stars["x"] = np.arange(n)
