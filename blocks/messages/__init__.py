@@ -1,0 +1,1 @@
+"""Domain messages shared by the blocks: events, pointing truth, stage state."""

@@ -1,0 +1,34 @@
+"""Event packets: the events of a time window as a structured numpy array."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ultrafine.runtime.messages import Message, message
+
+#: One event: pixel column and row, polarity (1 = ON, brighter; 0 = OFF), time in us.
+EVENT_DTYPE = np.dtype([("x", "<u2"), ("y", "<u2"), ("p", "u1"), ("t", "<i8")])
+
+
+def empty_events(n: int = 0) -> np.ndarray:
+    return np.zeros(n, dtype=EVENT_DTYPE)
+
+
+@message
+class EventPacket(Message):
+    """The events with ``t_start_us <= t < t_end_us``, sorted by time.
+
+    ``t_us`` is the time the packet became available (its window's end). An empty packet
+    still says that nothing happened in its window: a quiet sensor is not a lost one.
+    """
+
+    t_start_us: int = 0
+    t_end_us: int = 0
+    width: int = 1280
+    height: int = 720
+    events: Any = None  # numpy array of EVENT_DTYPE
+
+    def __len__(self) -> int:
+        return 0 if self.events is None else len(self.events)

@@ -1,0 +1,18 @@
+"""The state of the stage that moves the sensor package in the focal plane."""
+
+from __future__ import annotations
+
+from ultrafine.runtime.messages import Message, message
+
+
+@message
+class StageState(Message):
+    """The stage's actual position at ``t_us``, in um along the sensor axes.
+
+    A stage move of +d shifts the image by -d (NOTES.md). ``status`` carries the stage's
+    flags (bit field defined by the stage blocks).
+    """
+
+    x_um: float = 0.0
+    y_um: float = 0.0
+    status: int = 0

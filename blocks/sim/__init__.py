@@ -1,0 +1,1 @@
+"""The simulated sky and event camera: catalogue, optics, disturbances, event generation."""

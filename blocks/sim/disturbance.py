@@ -1,0 +1,193 @@
+"""Pointing disturbances: the drift of the star field on the sensor, in arcsec, over time.
+
+A disturbance is a sum of components, each a small object with ``sample(t_s) -> (x, y)``
+evaluated on increasing times. The paper's trajectories (Table 3) start at the origin:
+
+- ``linear``: constant speed (18 arcsec/s) along ``angle_deg``;
+- ``square``: a square of side 360 arcsec, one lap in 20 s (+x, +y, -x, -y);
+- ``circle``: radius 180 arcsec, one lap in 45 s, starting at the origin.
+
+Others: ``jitter`` (white Gaussian per axis, redrawn at ``rate_hz``, not accumulating: the
+paper's noise levels, NOTES.md), ``sine`` (reaction-wheel harmonics), ``random_walk``
+(ADCS drift) and ``step``. Everything but jitter is the *nominal* motion.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+PAPER_JITTER_ARCSEC_PER_LEVEL = 84.4 / 1e-6  # NOTES.md: level L -> 84.4 * L / 1e-6 arcsec
+PAPER_JITTER_RATE_HZ = 100.0
+
+
+def paper_jitter_sigma_arcsec(level: float) -> float:
+    """Per-axis jitter of a paper noise level (1e-9 -> 0.084", 1e-6 -> 84.4")."""
+    return PAPER_JITTER_ARCSEC_PER_LEVEL * level
+
+
+class Linear:
+    def __init__(self, speed_arcsec_s: float = 18.0, angle_deg: float = 45.0) -> None:
+        a = math.radians(angle_deg)
+        self.vx, self.vy = speed_arcsec_s * math.cos(a), speed_arcsec_s * math.sin(a)
+
+    def sample(self, t: np.ndarray):
+        return self.vx * t, self.vy * t
+
+
+class Square:
+    def __init__(self, side_arcsec: float = 360.0, period_s: float = 20.0) -> None:
+        self.side, self.period = side_arcsec, period_s
+
+    def sample(self, t: np.ndarray):
+        u = np.mod(t, self.period) / self.period * 4.0  # 0..4 along the four sides
+        leg = np.floor(u)
+        f = (u - leg) * self.side
+        s = self.side
+        x = np.select([leg == 0, leg == 1, leg == 2], [f, s, s - f], 0.0)
+        y = np.select([leg == 0, leg == 1, leg == 2], [0.0, f, s], s - f)
+        return x, y
+
+
+class Circle:
+    def __init__(self, radius_arcsec: float = 180.0, period_s: float = 45.0) -> None:
+        self.r, self.w = radius_arcsec, 2 * math.pi / period_s
+
+    def sample(self, t: np.ndarray):
+        return self.r * (np.cos(self.w * t) - 1.0), self.r * np.sin(self.w * t)
+
+
+class Sine:
+    def __init__(
+        self,
+        freq_hz: float,
+        amplitude_x_arcsec: float = 0.0,
+        amplitude_y_arcsec: float = 0.0,
+        phase_x_deg: float = 0.0,
+        phase_y_deg: float = 90.0,
+    ) -> None:
+        self.w = 2 * math.pi * freq_hz
+        self.ax, self.ay = amplitude_x_arcsec, amplitude_y_arcsec
+        self.px, self.py = math.radians(phase_x_deg), math.radians(phase_y_deg)
+
+    def sample(self, t: np.ndarray):
+        return self.ax * np.sin(self.w * t + self.px), self.ay * np.sin(self.w * t + self.py)
+
+
+class Step:
+    def __init__(self, t_s: float, x_arcsec: float = 0.0, y_arcsec: float = 0.0) -> None:
+        self.t, self.x, self.y = t_s, x_arcsec, y_arcsec
+
+    def sample(self, t: np.ndarray):
+        on = (t >= self.t).astype(float)
+        return self.x * on, self.y * on
+
+
+class _Binned:
+    """Values drawn per time bin of 1/rate_hz, generated lazily in time order."""
+
+    def __init__(self, rate_hz: float, rng: np.random.Generator) -> None:
+        self.rate, self.rng = rate_hz, rng
+        self.values = np.zeros((0, 2))
+
+    def _draw(self, n: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def sample(self, t: np.ndarray):
+        bins = np.floor(np.asarray(t) * self.rate).astype(np.int64)
+        need = int(bins.max()) + 1 if bins.size else 0
+        if need > len(self.values):
+            self.values = np.vstack([self.values, self._draw(need - len(self.values))])
+        v = self.values[np.maximum(bins, 0)]
+        return v[:, 0], v[:, 1]
+
+
+class Jitter(_Binned):
+    def __init__(self, sigma_arcsec: float, rate_hz: float, rng: np.random.Generator) -> None:
+        super().__init__(rate_hz, rng)
+        self.sigma = sigma_arcsec
+
+    def _draw(self, n: int) -> np.ndarray:
+        return self.rng.normal(0.0, self.sigma, (n, 2))
+
+
+class RandomWalk(_Binned):
+    def __init__(
+        self, sigma_arcsec_per_sqrt_s: float, rate_hz: float, rng: np.random.Generator
+    ) -> None:
+        super().__init__(rate_hz, rng)
+        self.step_sigma = sigma_arcsec_per_sqrt_s / math.sqrt(rate_hz)
+
+    def _draw(self, n: int) -> np.ndarray:
+        last = self.values[-1] if len(self.values) else np.zeros(2)
+        return last + np.cumsum(self.rng.normal(0.0, self.step_sigma, (n, 2)), axis=0)
+
+
+KINDS = {
+    "linear": Linear,
+    "square": Square,
+    "circle": Circle,
+    "sine": Sine,
+    "step": Step,
+    "jitter": Jitter,
+    "random_walk": RandomWalk,
+}
+RANDOM_KINDS = ("jitter", "random_walk")
+
+
+def build_component(spec: dict[str, Any], rng: np.random.Generator):
+    """One component from its mapping, e.g. ``{kind: sine, freq_hz: 80, amplitude_x_arcsec: 2}``."""
+    spec = dict(spec)
+    kind = spec.pop("kind", None)
+    if kind not in KINDS:
+        raise ValueError(f"disturbance kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind in RANDOM_KINDS:
+        spec["rng"] = rng
+    try:
+        return KINDS[kind](**spec)
+    except TypeError as exc:
+        raise ValueError(f"disturbance {kind}: {exc}") from None
+
+
+class Disturbance:
+    """Sum of nominal components plus jitter components."""
+
+    def __init__(self, nominal: list, jitter: list) -> None:
+        self.nominal, self.jitter = nominal, jitter
+
+    def sample(self, t_s: np.ndarray):
+        """(x, y, nominal_x, nominal_y) in arcsec at times ``t_s`` (increasing)."""
+        t_s = np.asarray(t_s, dtype=float)
+        nx, ny = np.zeros_like(t_s), np.zeros_like(t_s)
+        for c in self.nominal:
+            dx, dy = c.sample(t_s)
+            nx, ny = nx + dx, ny + dy
+        x, y = nx.copy(), ny.copy()
+        for c in self.jitter:
+            dx, dy = c.sample(t_s)
+            x, y = x + dx, y + dy
+        return x, y, nx, ny
+
+
+def make_disturbance(
+    trajectory: str,
+    noise_level: float,
+    jitter_arcsec: float,
+    jitter_rate_hz: float,
+    components: list[dict],
+    rng: np.random.Generator,
+) -> Disturbance:
+    """The paper's presets (trajectory, noise level) plus direct jitter and extra components."""
+    nominal, jitter = [], []
+    if trajectory != "none":
+        nominal.append(KINDS[trajectory]())
+    if noise_level > 0:
+        jitter.append(Jitter(paper_jitter_sigma_arcsec(noise_level), PAPER_JITTER_RATE_HZ, rng))
+    if jitter_arcsec > 0:
+        jitter.append(Jitter(jitter_arcsec, jitter_rate_hz, rng))
+    for spec in components:
+        comp = build_component(spec, rng)
+        (jitter if isinstance(comp, Jitter) else nominal).append(comp)
+    return Disturbance(nominal, jitter)

@@ -1,0 +1,70 @@
+"""Reading sampled inputs at arbitrary times: drift (interpolated) and stage (held)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+
+def drift_at(history: Iterable, times_us: np.ndarray):
+    """Drift (x, y, nominal x, nominal y) in arcsec at ``times_us`` from recent DriftSamples,
+    linearly interpolated; held at the ends; zero when nothing has arrived."""
+    t_lo, t_hi = times_us[0], times_us[-1]
+    msgs = [m for m in history if len(m.times_us)]
+    # the samples around the window are enough: the one before it, those inside, one after
+    first = max([i for i, m in enumerate(msgs) if m.times_us[0] <= t_lo], default=0)
+    last = min([i for i, m in enumerate(msgs) if m.times_us[-1] >= t_hi], default=len(msgs) - 1)
+    msgs = msgs[first : last + 1]
+    if not msgs:
+        z = np.zeros(len(times_us))
+        return z, z, z, z
+    t = np.concatenate([m.times_us for m in msgs]).astype(float)
+    cols = [
+        np.concatenate([getattr(m, k) for m in msgs])
+        for k in ("x_arcsec", "y_arcsec", "nominal_x_arcsec", "nominal_y_arcsec")
+    ]
+    tq = np.asarray(times_us, dtype=float)
+    return tuple(np.interp(tq, t, c) for c in cols)
+
+
+def stage_at(history: Iterable, times_us: np.ndarray):
+    """Stage position (x, y) in um at ``times_us``: the last state reported at or before
+    each time (a move shows from when the stage reports it, not before); 0 before any."""
+    msgs = list(history)
+    if not msgs:
+        z = np.zeros(len(times_us))
+        return z, z
+    t = np.array([m.t_us for m in msgs])
+    x = np.array([0.0] + [m.x_um for m in msgs])
+    y = np.array([0.0] + [m.y_um for m in msgs])
+    i = np.searchsorted(t, np.asarray(times_us), side="right")
+    return x[i], y[i]
+
+
+def stage_change_times(history: Iterable, t0_us: int, t1_us: int) -> np.ndarray:
+    """Times in (t0, t1] at which the reported stage position changes."""
+    msgs = list(history)
+    out, prev = [], (0.0, 0.0)
+    for m in msgs:
+        pos = (m.x_um, m.y_um)
+        if pos != prev and t0_us < m.t_us <= t1_us:
+            out.append(m.t_us)
+        prev = pos
+    return np.asarray(out, dtype=np.int64)
+
+
+def motion_steps(tx: np.ndarray, ty: np.ndarray, max_step_px: float) -> np.ndarray:
+    """Indices of the times to simulate: the first, the last, and enough in between that the
+    image moves at most ``max_step_px`` from one to the next (a jump keeps both its sides)."""
+    n = len(tx)
+    if n <= 2:
+        return np.arange(n)
+    keep = [0]
+    x0, y0 = tx[0], ty[0]
+    for j in range(1, n - 1):
+        if max(abs(tx[j + 1] - x0), abs(ty[j + 1] - y0)) > max_step_px:
+            keep.append(j)
+            x0, y0 = tx[j], ty[j]
+    keep.append(n - 1)
+    return np.asarray(keep)
