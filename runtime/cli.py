@@ -16,7 +16,7 @@ from pathlib import Path
 from .loader import GraphError, load_graph
 from .yamlsrc import parse_scalar
 
-BENCHES = {"runtime": "ultrafine.tools.bench_runtime"}
+BENCHES = {"runtime": "ultrafine.tools.bench_runtime", "sim": "ultrafine.tools.bench_sim"}
 
 
 def _version() -> str:

@@ -21,17 +21,16 @@ def merge_events(signal, noise, width: int) -> np.ndarray:
     n_t = np.floor(n_t).astype(np.int64)
     n = s_t.size + n_t.size
     at = np.searchsorted(n_t, s_t, side="right") + np.arange(s_t.size)
-    is_signal = np.zeros(n, dtype=bool)
-    is_signal[at] = True
-    ev = np.empty(n, dtype=EVENT_DTYPE)
+    rest = np.ones(n, dtype=bool)  # where the noise events go
+    rest[at] = False
     idx = np.empty(n, dtype=np.int64)
-    idx[at], idx[~is_signal] = s_idx, n_idx
-    ev["x"] = idx % width
-    ev["y"] = idx // width
+    idx[at], idx[rest] = s_idx, n_idx
     pol = np.empty(n, dtype=np.uint8)
-    pol[at], pol[~is_signal] = s_pol, n_pol
-    ev["p"] = pol
+    pol[at], pol[rest] = s_pol, n_pol
     t = np.empty(n, dtype=np.int64)
-    t[at], t[~is_signal] = s_t, n_t
+    t[at], t[rest] = s_t, n_t
+    ev = np.empty(n, dtype=EVENT_DTYPE)
+    ev["y"], ev["x"] = np.divmod(idx, width)  # one pass for both
+    ev["p"] = pol
     ev["t"] = t
     return ev

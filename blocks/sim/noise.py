@@ -29,6 +29,17 @@ class BackgroundActivity:
         self.hot_rate_hz = hot_rate_hz
         self.rng = rng
         self.hot_idx = rng.choice(self.n_px, size=min(hot_pixels, self.n_px), replace=False)
+        # the rates are fixed: the source shares are worked out once, not per window
+        rates = np.array(
+            [
+                self.n_px * leak_rate_hz,
+                self.n_px * shot_rate_hz,
+                self.hot_idx.size * hot_rate_hz,
+            ]
+        )
+        self._total_hz = float(rates.sum())
+        if self._total_hz > 0:
+            self._p_leak, self._p_shot = rates[0] / self._total_hz, rates[1] / self._total_hz
 
     @property
     def rate_hz(self) -> float:
@@ -45,14 +56,7 @@ class BackgroundActivity:
         from normalised cumulative exponential gaps, so no sort is needed.
         """
         rng, span_us = self.rng, t1_us - t0_us
-        rates = np.array(
-            [
-                self.n_px * self.leak_rate_hz,
-                self.n_px * self.shot_rate_hz,
-                self.hot_idx.size * self.hot_rate_hz,
-            ]
-        )
-        total = rates.sum()
+        total = self._total_hz
         n = int(rng.poisson(total * span_us / 1e6)) if total > 0 else 0
         if n == 0:
             return np.zeros(0, np.int64), np.zeros(0, np.uint8), np.zeros(0)
@@ -60,14 +64,14 @@ class BackgroundActivity:
         t = t0_us + gaps[:-1] * (span_us / gaps[-1])
         # one uniform per event picks its source and, rescaled within the source's share,
         # its polarity (shot) or which hot pixel (hot)
-        p_leak, p_shot = rates[0] / total, rates[1] / total
+        p_leak, p_shot = self._p_leak, self._p_shot
         u = rng.random(n)
         idx = rng.integers(0, self.n_px, n)
-        shot = (u >= p_leak) & (u < p_leak + p_shot)
+        # leak events (u < p_leak) are ON, and so pass the shot test below: one pass
+        # gives the polarity of both, hot pixels are overwritten after
+        pol = ((u - p_leak) < 0.5 * p_shot).view(np.uint8)
         hot = u >= p_leak + p_shot
-        pol = np.ones(n, dtype=np.uint8)
-        pol[shot] = (u[shot] - p_leak) < 0.5 * p_shot
-        if hot.any():
+        if self.hot_idx.size and hot.any():  # without hot pixels, rounding must not invent any
             frac = (u[hot] - p_leak - p_shot) / (1.0 - p_leak - p_shot)
             pick = np.minimum((frac * self.hot_idx.size).astype(np.int64), self.hot_idx.size - 1)
             idx[hot] = self.hot_idx[pick]

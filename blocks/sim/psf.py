@@ -26,7 +26,7 @@ def pixel_fractions(centre: np.ndarray, first_px: np.ndarray, n_px: int, sigma_p
     """
     edges = first_px[..., None] + (np.arange(n_px + 1) - 0.5)
     cdf = 0.5 * (1.0 + erf((edges - centre[..., None]) * (_SQRT1_2 / sigma_px)))
-    return np.diff(cdf, axis=-1)
+    return cdf[..., 1:] - cdf[..., :-1]  # np.diff, without its per-call overhead
 
 
 def flux_e_per_s(mag: np.ndarray, flux_mag0_e_per_s: float) -> np.ndarray:

@@ -36,8 +36,9 @@ class StarRenderer:
         if key != self._key:
             self._layout(x_lo, y_lo, bw, bh)
             self._key = key
-        fx = pixel_fractions(x, np.broadcast_to(x_lo, x.shape), bw, self.sigma)  # (t, s, bw)
-        fy = pixel_fractions(y, np.broadcast_to(y_lo, y.shape), bh, self.sigma)  # (t, s, bh)
+        # the box corners broadcast over the times inside pixel_fractions
+        fx = pixel_fractions(x, x_lo[None, :], bw, self.sigma)  # (t, s, bw)
+        fy = pixel_fractions(y, y_lo[None, :], bh, self.sigma)  # (t, s, bh)
         light = (flux[None, :, None, None] * fy[:, :, :, None] * fx[:, :, None, :]).reshape(n_t, -1)
         if self._take is not None:
             light = light[:, self._take]
