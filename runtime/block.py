@@ -129,6 +129,11 @@ class BoundOutput:
     def connect(self, sink: Callable[[Message], None]) -> None:
         self._sinks.append(sink)
 
+    @property
+    def connected(self) -> bool:
+        """Whether anything receives this output (lets a block skip work nobody wants)."""
+        return bool(self._sinks)
+
     def publish(self, msg: Message) -> None:
         if not isinstance(msg, self.type):
             raise TypeError(

@@ -16,3 +16,13 @@ class StageState(Message):
     x_um: float = 0.0
     y_um: float = 0.0
     status: int = 0
+
+
+@message
+class StageCommand(Message):
+    """An absolute stage target in um along the sensor axes (never a relative move: a
+    repeated command must not double the motion). ``seq`` increases by one per command."""
+
+    x_um: float = 0.0
+    y_um: float = 0.0
+    seq: int = 0

@@ -1,0 +1,78 @@
+"""Hot pixels, learned online: pixels that fire far more often than their neighbours."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ultrafine.blocks.messages.perception import EventFrame
+from ultrafine.blocks.perception.frames import subset
+from ultrafine.runtime.block import Block, Input, Output, on
+from ultrafine.runtime.params import Param
+
+
+class HotPixelFilter(Block):
+    """Masks pixels whose event rate (a moving average over ``memory_s``) exceeds
+    ``min_rate_hz`` and ``ratio`` times that of every neighbour: a star lights several
+    pixels together, a hot pixel fires alone. Masked pixels are freed when their rate
+    falls below half the threshold. Metric ``<name>_hot_pixels``: pixels masked at the end.
+    """
+
+    frame = Input(EventFrame, doc="event frame")
+    out = Output(EventFrame, doc="the frame without hot pixels")
+    min_rate_hz = Param(20.0, doc="slowest rate that can be hot", unit="Hz", gt=0)
+    ratio = Param(8.0, doc="how much faster than its busiest neighbour a hot pixel fires", gt=1)
+    memory_s = Param(1.0, doc="time constant of the rate estimate", unit="s", gt=0)
+
+    def start(self) -> None:
+        self._rate: np.ndarray | None = None
+        self._seen_us: np.ndarray | None = None
+        self._hot: np.ndarray | None = None
+
+    def _setup(self, f: EventFrame) -> None:
+        n = f.width * f.height
+        self._shape = (f.width, f.height)
+        self._rate = np.zeros(n, dtype=np.float32)  # events/s, decayed lazily per pixel
+        self._seen_us = np.zeros(n, dtype=np.int64)
+        self._hot = np.zeros(n, dtype=bool)
+
+    def _rates_now(self, idx: np.ndarray, t_us: int) -> np.ndarray:
+        age_s = (t_us - self._seen_us[idx]) / 1e6
+        return self._rate[idx] * np.exp(-age_s / self.memory_s)
+
+    @on(frame)
+    def filter(self, f: EventFrame) -> None:
+        if self._rate is None or self._shape != (f.width, f.height):
+            self._setup(f)
+        if len(f) == 0:
+            self.out.publish(f)
+            return
+        t = f.t_end_us
+        idx = f.y.astype(np.int64) * f.width + f.x
+        rate = self._rates_now(idx, t) + f.count / self.memory_s
+        self._rate[idx], self._seen_us[idx] = rate, t
+        fast = rate > self.min_rate_hz
+        if fast.any():
+            self._judge(idx[fast], rate[fast], f, t)
+        was_hot = self._hot[idx]
+        if was_hot.any():  # hysteresis: free a pixel once it has calmed down
+            calm = was_hot & (rate < 0.5 * self.min_rate_hz)
+            self._hot[idx[calm]] = False
+        self.out.publish(subset(f, ~self._hot[idx]))
+
+    def _judge(self, idx: np.ndarray, rate: np.ndarray, f: EventFrame, t: int) -> None:
+        w = f.width
+        x, y = idx % w, idx // w
+        busiest = np.zeros(idx.size, dtype=np.float32)
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if dx == 0 and dy == 0:
+                    continue
+                nx, ny = x + dx, y + dy
+                ok = (nx >= 0) & (nx < w) & (ny >= 0) & (ny < f.height)
+                n_idx = np.where(ok, ny * w + nx, 0)
+                r = np.where(ok, self._rates_now(n_idx, t), 0.0)
+                busiest = np.maximum(busiest, r)
+        self._hot[idx[rate > self.ratio * busiest]] = True
+
+    def stop(self) -> None:
+        self.metric(f"{self.name}_hot_pixels", int(self._hot.sum()) if self._hot is not None else 0)

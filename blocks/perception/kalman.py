@@ -1,0 +1,160 @@
+"""The paper's Kalman filter (section 4.3) on the star field's translation, with filterpy."""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import KalmanFilter as FilterPyKF
+
+from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
+from ultrafine.blocks.messages.stage import StageCommand
+from ultrafine.runtime.block import Block, Input, Output, on
+from ultrafine.runtime.params import Param
+
+
+class TranslationKalmanFilter(Block):
+    """State [px py vx vy], F constant velocity over the time between measurements,
+    u = the image shift the stage commands asked for since the last update (B = I on the
+    position: filterpy ignores u unless B is set, so it is). Q: white acceleration noise;
+    R: the tracker's covariance when it gives one (else ``r_px``). A measurement whose
+    innovation is beyond ``gate_chi2`` (Mahalanobis, 2 dof) is refused and counted as an
+    outlier; ``maneuver_after`` refusals in a row are taken as a manoeuvre (velocity
+    uncertainty opened, measurement used); after ``reset_after`` the filter restarts from
+    the measurement. R is raised to what the innovations show (``adapt_rate``).
+    """
+
+    measurement = Input(TranslationEstimate, doc="tracker output")
+    command = Input(
+        StageCommand, doc="stage targets (closed loop); none in open loop", required=False, keep=64
+    )
+    state = Output(FilterState, doc="filtered position, velocity and covariance")
+    q_px_s2 = Param(
+        20.0, doc="process noise: white acceleration spectral density", unit="px^2/s^3", gt=0
+    )
+    r_px = Param(0.2, doc="measurement noise when the tracker gives no covariance", unit="px", gt=0)
+    use_tracker_cov = Param(True, doc="use the tracker's covariance as R")
+    gate_chi2 = Param(16.0, doc="innovation gate (chi-square, 2 dof; 16 ~ 99.97 %)", gt=0)
+    maneuver_after = Param(
+        2,
+        doc="refused measurements in a row that mean a manoeuvre: "
+        "the velocity uncertainty is opened and the measurement used",
+        min=1,
+    )
+    maneuver_px_s = Param(20.0, doc="velocity change allowed for at a manoeuvre", unit="px/s", gt=0)
+    reset_after = Param(6, doc="refused measurements in a row before restarting", min=1)
+    adapt_rate = Param(
+        0.05, doc="rate of the innovation average that raises R (0: off)", min=0, max=1
+    )
+    pitch_um = Param(4.86, doc="pixel pitch, to turn stage um into image px", unit="um", gt=0)
+
+    def start(self) -> None:
+        kf = FilterPyKF(dim_x=4, dim_z=2, dim_u=2)
+        kf.H = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
+        kf.B = np.array([[1.0, 0], [0, 1.0], [0, 0], [0, 0]])
+        self.kf = kf
+        self.t_us: int | None = None
+        self.origin: int | None = None
+        self.gated_in_row = self.gated_total = self.updates = 0
+        self._cmd_applied = np.zeros(2)  # stage target (um) already fed to the filter
+        self._innovations = np.zeros((2, 2))
+
+    def _reset(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
+        self.kf.x = np.array([z[0], z[1], 0.0, 0.0])
+        self.kf.P = np.diag([r[0, 0], r[1, 1], 100.0, 100.0])
+        self.t_us, self.origin = m.t_us, m.origin_t_us
+        self.gated_in_row = 0
+
+    def _control(self) -> np.ndarray:
+        """Image shift (px) from stage targets received since the last update."""
+        latest = self.command.latest
+        if latest is None:
+            return np.zeros(2)
+        target = np.array([latest.x_um, latest.y_um])
+        u = -(target - self._cmd_applied) / self.pitch_um  # stage +d moves the image -d
+        self._cmd_applied = target
+        return u
+
+    @on(measurement)
+    def update(self, m: TranslationEstimate) -> None:
+        if not m.valid:
+            self._publish(m, valid=False, gated=False)
+            return
+        z = np.array([m.x_px, m.y_px])
+        r = (
+            m.cov_px2
+            if self.use_tracker_cov and m.cov_px2 is not None and np.all(np.isfinite(m.cov_px2))
+            else np.eye(2) * self.r_px**2
+        )
+        if self.t_us is None or m.origin_t_us != self.origin:
+            self._reset(z, r, m)
+            self._publish(m, valid=True, gated=False)
+            return
+        dt = max((m.t_us - self.t_us) / 1e6, 0.0)
+        self._predict(dt, self._control())
+        self.t_us = m.t_us
+        y = z - self.kf.H @ self.kf.x
+        hph = self.kf.H @ self.kf.P @ self.kf.H.T
+        r = self._adapted_r(r, hph)
+        if float(y @ np.linalg.solve(hph + r, y)) > self.gate_chi2:
+            self.gated_in_row += 1
+            self.gated_total += 1
+            if self.gated_in_row < self.maneuver_after:
+                self._publish(m, valid=True, gated=True)  # an outlier: refused
+                return
+            if self.gated_in_row >= self.reset_after:
+                self._reset(z, r, m)
+                self._publish(m, valid=True, gated=True)
+                return
+            # several refusals in a row are a manoeuvre, not outliers: open up the velocity
+            self.kf.P[2:, 2:] += np.eye(2) * (self.maneuver_px_s**2)
+        else:
+            self.gated_in_row = 0
+        self._innovations = (1 - self.adapt_rate) * self._innovations + self.adapt_rate * np.outer(
+            y, y
+        )
+        self.kf.update(z, R=r)
+        self.updates += 1
+        self._publish(m, valid=True, gated=False)
+
+    def _adapted_r(self, r: np.ndarray, hph: np.ndarray) -> np.ndarray:
+        """R raised to what the innovations show (covariance matching): the tracker's own
+        covariance sees how well stars agree, not how the whole field jitters."""
+        if self.adapt_rate == 0 or self.updates < 5:
+            return r
+        extra = np.diag(np.maximum(np.diag(self._innovations - hph), 0.0))
+        return np.maximum(r, extra)
+
+    def _predict(self, dt: float, u: np.ndarray) -> None:
+        self.kf.F = np.array([[1.0, 0, dt, 0], [0, 1.0, 0, dt], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+        q = self.q_px_s2
+        qa = np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]) * q
+        Q = np.zeros((4, 4))
+        Q[np.ix_([0, 2], [0, 2])] = qa
+        Q[np.ix_([1, 3], [1, 3])] = qa
+        self.kf.predict(u=u, Q=Q)
+
+    def _publish(self, m: TranslationEstimate, valid: bool, gated: bool) -> None:
+        x = self.kf.x if self.t_us is not None else np.zeros(4)
+        self.state.publish(
+            FilterState(
+                t_us=m.t_us,
+                valid=valid and self.t_us is not None,
+                x_px=float(x[0]),
+                y_px=float(x[1]),
+                cov_px2=self.kf.P[:2, :2].copy(),
+                state=m.state,
+                origin_t_us=self.origin or 0,
+                inliers=m.inliers,
+                residual_px=m.residual_px,
+                detections=m.detections,
+                map_stars=m.map_stars,
+                t_end_us=m.t_end_us,
+                vx_px_s=float(x[2]),
+                vy_px_s=float(x[3]),
+                state_cov=self.kf.P.copy(),
+                gated=gated,
+                gated_total=self.gated_total,
+            )
+        )
+
+    def stop(self) -> None:
+        self.metric(f"{self.name}_gated", self.gated_total)

@@ -1,0 +1,81 @@
+"""Matching detected stars to the map: translation hypotheses scored RANSAC-style, then a
+weighted least-squares translation from the inliers, with its covariance."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class Match:
+    """The best translation found, the inlier pairs behind it, and their spread."""
+
+    t: np.ndarray  # (2,) px
+    cov: np.ndarray  # (2, 2) px^2
+    map_idx: np.ndarray  # matched map stars
+    det_idx: np.ndarray  # their detections
+    residual_px: float  # RMS distance of inliers from the fitted translation
+
+
+def best_translation(
+    det: np.ndarray,
+    weight: np.ndarray,
+    stars: np.ndarray,
+    t_pred: np.ndarray,
+    gate_px: float,
+    inlier_px: float,
+    centroid_sigma_px: float,
+) -> Match | None:
+    """The translation mapping most map stars (``stars``, map frame) onto detections.
+
+    Hypotheses are the displacements of every (detection, map star) pair within
+    ``gate_px`` of the prediction ``t_pred``; each is scored by how many map stars then
+    land within ``inlier_px`` of a detection (ties: the smaller summed distance). The
+    winner's inliers, paired one to one, give the event-weighted mean displacement.
+    """
+    if det.shape[0] == 0 or stars.shape[0] == 0:
+        return None
+    disp = det[:, None, :] - stars[None, :, :]  # (K, P, 2): each pair's translation
+    near = np.linalg.norm(disp - t_pred, axis=2) <= gate_px
+    hyp = disp[near]  # (H, 2)
+    if hyp.shape[0] == 0:
+        return None
+    # for each hypothesis, each map star's distance to its nearest detection
+    pred = stars[None, :, :] + hyp[:, None, :]  # (H, P, 2)
+    d = np.linalg.norm(pred[:, :, None, :] - det[None, None, :, :], axis=3)  # (H, P, K)
+    nearest = d.min(axis=2)
+    hits = nearest <= inlier_px
+    score = hits.sum(axis=1)
+    cost = np.where(hits, nearest, 0.0).sum(axis=1)
+    best = int(np.lexsort((cost, -score))[0])
+    map_idx, det_idx = _pair(d[best], inlier_px)
+    if map_idx.size == 0:
+        return None
+    disp_in = det[det_idx] - stars[map_idx]
+    w = weight[det_idx].astype(np.float64)
+    t = (w[:, None] * disp_in).sum(axis=0) / w.sum()
+    res = disp_in - t
+    residual = float(np.sqrt(np.mean((res**2).sum(axis=1))))
+    # spread of the inliers about the fit, and never below the centroiding floor
+    n = map_idx.size
+    spread = (w[:, None, None] * res[:, :, None] * res[:, None, :]).sum(axis=0) / w.sum()
+    cov = spread / max(n - 1, 1) + np.eye(2) * centroid_sigma_px**2 / n
+    return Match(t, cov, map_idx, det_idx, residual)
+
+
+def _pair(d: np.ndarray, inlier_px: float):
+    """One-to-one pairs (map star, detection) within ``inlier_px``, closest first."""
+    p_idx, k_idx = np.nonzero(d <= inlier_px)
+    order = np.argsort(d[p_idx, k_idx], kind="stable")
+    used_p, used_k, out_p, out_k = set(), set(), [], []
+    for i in order:
+        p, k = int(p_idx[i]), int(k_idx[i])
+        if p in used_p or k in used_k:
+            continue
+        used_p.add(p)
+        used_k.add(k)
+        out_p.append(p)
+        out_k.append(k)
+    return np.asarray(out_p, dtype=np.int64), np.asarray(out_k, dtype=np.int64)

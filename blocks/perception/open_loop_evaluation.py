@@ -1,0 +1,90 @@
+"""Scoring translation estimates against the simulator's (or a file's) ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ultrafine.blocks.messages.perception import TranslationEstimate
+from ultrafine.blocks.messages.pointing import PointingTruth
+from ultrafine.runtime.block import Block, Input, on
+from ultrafine.runtime.params import Param
+
+
+class OpenLoopEvaluation(Block):
+    """Aligns each estimate with the truth at the estimate's own time and measures the
+    error of the translation (both relative to the map origin, NOTES.md convention).
+
+    Metrics: ``rmse_arcsec`` (radial RMS of the error), ``rmse_x_arcsec``, ``rmse_y_arcsec``,
+    ``max_error_arcsec``, ``tracked_fraction`` (valid estimates / windows), ``batches``.
+    Writes ``trajectory.csv``: ``t_us,est_x_px,est_y_px,true_x_px,true_y_px``.
+    """
+
+    estimate = Input(TranslationEstimate, doc="tracker or filter output")
+    truth = Input(PointingTruth, doc="true translation samples", keep=512)
+    ifov_arcsec = Param(4.219, doc="angle of one pixel (NOTES.md default)", unit="arcsec", gt=0)
+    skip_s = Param(0.0, doc="ignore estimates before this graph time (start-up)", unit="s", min=0)
+    filename = Param("trajectory.csv", doc="file written in the run folder")
+    truth_kind = Param(
+        "total",
+        doc="score against the true translation with jitter "
+        "(total) or without (nominal: the low-frequency motion a smoothing "
+        "filter recovers, paper 4.3)",
+        choices=("total", "nominal"),
+    )
+
+    def start(self) -> None:
+        self.rows: list[tuple[int, float, float, float, float]] = []
+        self.batches = self.valid = 0
+        self._origin: tuple[int, float, float] | None = None
+
+    def _truth_at(self, t_us: float):
+        msgs = [m for m in self.truth.history if len(m.times_us)]
+        if not msgs:
+            return None
+        t = np.concatenate([m.times_us for m in msgs])
+        if not t[0] <= t_us <= t[-1]:
+            return None
+        kx, ky = (
+            ("x_px", "y_px") if self.truth_kind == "total" else ("nominal_x_px", "nominal_y_px")
+        )
+        x = np.concatenate([getattr(m, kx) for m in msgs])
+        y = np.concatenate([getattr(m, ky) for m in msgs])
+        return float(np.interp(t_us, t, x)), float(np.interp(t_us, t, y))
+
+    @on(estimate)
+    def score(self, e: TranslationEstimate) -> None:
+        if e.t_us < self.skip_s * 1e6:
+            return
+        self.batches += 1
+        if not e.valid:
+            return
+        if self._origin is None or self._origin[0] != e.origin_t_us:
+            at = self._truth_at(e.origin_t_us)
+            if at is None:
+                return
+            self._origin = (e.origin_t_us, *at)
+        now = self._truth_at(e.t_us)
+        if now is None:
+            return
+        self.valid += 1
+        self.rows.append(
+            (e.t_us, e.x_px, e.y_px, now[0] - self._origin[1], now[1] - self._origin[2])
+        )
+
+    def stop(self) -> None:
+        path = self.run_dir / self.filename
+        with open(path, "w", encoding="utf-8", newline="\n") as f:
+            f.write("t_us,est_x_px,est_y_px,true_x_px,true_y_px\n")
+            for t, ex, ey, tx, ty in self.rows:
+                f.write(f"{t},{ex:.6f},{ey:.6f},{tx:.6f},{ty:.6f}\n")
+        self.metric("batches", self.batches)
+        self.metric("tracked_fraction", self.valid / self.batches if self.batches else 0.0)
+        if not self.rows:  # no error to report (metrics.json stays valid JSON: no NaN)
+            return
+        a = np.asarray(self.rows)
+        ex = (a[:, 1] - a[:, 3]) * self.ifov_arcsec
+        ey = (a[:, 2] - a[:, 4]) * self.ifov_arcsec
+        self.metric("rmse_x_arcsec", float(np.sqrt(np.mean(ex**2))))
+        self.metric("rmse_y_arcsec", float(np.sqrt(np.mean(ey**2))))
+        self.metric("rmse_arcsec", float(np.sqrt(np.mean(ex**2 + ey**2))))
+        self.metric("max_error_arcsec", float(np.max(np.hypot(ex, ey))))
