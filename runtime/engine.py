@@ -70,6 +70,7 @@ class ProcessEngine:
         handler_deadline_ms: float = 100.0,
     ) -> None:
         self.graph, self.process, self.out_dir = graph, process, Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)  # blocks may write files there
         self.clock = RealtimeClock(t0_ns) if graph.clock == "realtime" else VirtualClock()
         self.scheduler = Scheduler(self.clock)
         self.transport = transport

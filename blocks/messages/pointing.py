@@ -15,6 +15,7 @@ class DriftSamples(Message):
     right, +y down), expressed as an angle in arcsec; the line of sight moves by the
     opposite. ``x_arcsec``/``y_arcsec`` include jitter, ``nominal_*`` do not. The samples
     cover ``[t_start_us, t_end_us)``; they are published at or before ``t_start_us``.
+    Between samples the drift is linear, except at ``jumps_us``.
     """
 
     t_start_us: int = 0
@@ -24,6 +25,8 @@ class DriftSamples(Message):
     y_arcsec: Any = None
     nominal_x_arcsec: Any = None
     nominal_y_arcsec: Any = None
+    jumps_us: Any = None  # int64 times where the drift steps; a sample 1 us before holds the
+    # old value, so interpolating between samples keeps the step sharp
 
 
 @message

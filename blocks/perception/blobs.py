@@ -15,6 +15,7 @@ BLOB_DTYPE = np.dtype(
         ("t_mean", "f8"),
     ]
 )
+_DY, _DX = (d.ravel() for d in np.mgrid[-1:2, -1:2])  # the 3 x 3 neighbours, row-major
 
 
 def find_blobs(
@@ -30,23 +31,20 @@ def find_blobs(
     cx, cy = x.astype(np.int64) // cell, y.astype(np.int64) // cell
     cells, inverse = np.unique(cy * cw + cx, return_inverse=True)
     cell_w = np.bincount(inverse, weights=w, minlength=cells.size)
-    # 3 x 3 sums over the occupied cells, by lookups in the sorted occupied list
+    # 3 x 3 sums over the occupied cells, by lookups in the sorted occupied list: all 9
+    # neighbours at once, (9, n), the centre at row 4
     ccx, ccy = cells % cw, cells // cw
-    total = np.zeros(cells.size)
-    best_neighbour = np.zeros(cells.size)
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            nb = (ccy + dy) * cw + (ccx + dx)
-            valid = (ccx + dx >= 0) & (ccx + dx < cw) & (ccy + dy >= 0) & (ccy + dy < ch)
-            pos = np.minimum(np.searchsorted(cells, nb), cells.size - 1)
-            found = valid & (cells[pos] == nb)
-            val = np.where(found, cell_w[pos], 0.0)
-            total += val
-            if dx or dy:
-                # ties go to the smaller cell index so that one cell wins
-                beats = np.where(nb < cells, val >= cell_w, val > cell_w) & found
-                best_neighbour = np.maximum(best_neighbour, np.where(beats, np.inf, 0.0))
-    peaks = np.flatnonzero((total >= min_weight) & (best_neighbour == 0))
+    nx, ny = ccx[None, :] + _DX[:, None], ccy[None, :] + _DY[:, None]
+    nb = ny * cw + nx
+    valid = (nx >= 0) & (nx < cw) & (ny >= 0) & (ny < ch)
+    pos = np.minimum(np.searchsorted(cells, nb), cells.size - 1)
+    found = valid & (cells[pos] == nb)
+    val = np.where(found, cell_w[pos], 0.0)
+    total = val.sum(axis=0)  # row by row, in the neighbours' order
+    # ties go to the smaller cell index so that one cell wins
+    beats = np.where(nb < cells, val >= cell_w, val > cell_w) & found
+    beats[4] = False  # the cell itself
+    peaks = np.flatnonzero((total >= min_weight) & ~beats.any(axis=0))
     if peaks.size == 0:
         return np.zeros(0, BLOB_DTYPE)
     # first centroid: the 3 x 3 cells around each peak

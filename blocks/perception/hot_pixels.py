@@ -9,6 +9,9 @@ from ultrafine.blocks.perception.frames import subset
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param
 
+_NB_DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1])  # the 8 neighbours of a pixel
+_NB_DY = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
+
 
 class HotPixelFilter(Block):
     """Masks pixels whose event rate (a moving average over ``memory_s``) exceeds
@@ -62,16 +65,11 @@ class HotPixelFilter(Block):
     def _judge(self, idx: np.ndarray, rate: np.ndarray, f: EventFrame, t: int) -> None:
         w = f.width
         x, y = idx % w, idx // w
-        busiest = np.zeros(idx.size, dtype=np.float32)
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                if dx == 0 and dy == 0:
-                    continue
-                nx, ny = x + dx, y + dy
-                ok = (nx >= 0) & (nx < w) & (ny >= 0) & (ny < f.height)
-                n_idx = np.where(ok, ny * w + nx, 0)
-                r = np.where(ok, self._rates_now(n_idx, t), 0.0)
-                busiest = np.maximum(busiest, r)
+        # the 8 neighbours of every pixel at once, (n, 8); off the sensor counts as quiet
+        nx, ny = x[:, None] + _NB_DX, y[:, None] + _NB_DY
+        ok = (nx >= 0) & (nx < w) & (ny >= 0) & (ny < f.height)
+        r = self._rates_now(np.where(ok, ny * w + nx, 0), t)
+        busiest = np.maximum(np.where(ok, r, 0.0).max(axis=1), 0.0)
         self._hot[idx[rate > self.ratio * busiest]] = True
 
     def stop(self) -> None:

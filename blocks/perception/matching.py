@@ -17,6 +17,7 @@ class Match:
     map_idx: np.ndarray  # matched map stars
     det_idx: np.ndarray  # their detections
     residual_px: float  # RMS distance of inliers from the fitted translation
+    score: float  # events behind the matched detections
 
 
 def best_translation(
@@ -31,8 +32,9 @@ def best_translation(
     """The translation mapping most map stars (``stars``, map frame) onto detections.
 
     Hypotheses are the displacements of every (detection, map star) pair within
-    ``gate_px`` of the prediction ``t_pred``; each is scored by how many map stars then
-    land within ``inlier_px`` of a detection (ties: the smaller summed distance). The
+    ``gate_px`` of the prediction ``t_pred``; each is scored by the events of the
+    detections that map stars then land on, within ``inlier_px`` (ties: the smaller summed
+    distance). The
     winner's inliers, paired one to one, give the event-weighted mean displacement.
     """
     if det.shape[0] == 0 or stars.shape[0] == 0:
@@ -46,8 +48,11 @@ def best_translation(
     pred = stars[None, :, :] + hyp[:, None, :]  # (H, P, 2)
     d = np.linalg.norm(pred[:, :, None, :] - det[None, None, :, :], axis=3)  # (H, P, K)
     nearest = d.min(axis=2)
+    which = d.argmin(axis=2)
     hits = nearest <= inlier_px
-    score = hits.sum(axis=1)
+    # score by the events behind the matches, not their number: a bright blob where the
+    # stars are now outweighs faint leftovers where they were
+    score = np.where(hits, weight[which], 0.0).sum(axis=1)
     cost = np.where(hits, nearest, 0.0).sum(axis=1)
     best = int(np.lexsort((cost, -score))[0])
     map_idx, det_idx = _pair(d[best], inlier_px)
@@ -62,7 +67,7 @@ def best_translation(
     n = map_idx.size
     spread = (w[:, None, None] * res[:, :, None] * res[:, None, :]).sum(axis=0) / w.sum()
     cov = spread / max(n - 1, 1) + np.eye(2) * centroid_sigma_px**2 / n
-    return Match(t, cov, map_idx, det_idx, residual)
+    return Match(t, cov, map_idx, det_idx, residual, float(w.sum()))
 
 
 def _pair(d: np.ndarray, inlier_px: float):

@@ -76,8 +76,13 @@ class StarTracker(Block):
         m = best_translation(
             det, s.weight, self.map, t_pred, gate, self.inlier_px, self.centroid_sigma_px
         )
-        if (m is None or m.map_idx.size < self.min_stars) and gate < self.search_px:
-            m = best_translation(
+        expected = self._expected_in_view()
+        if gate < self.search_px and (
+            m is None or m.map_idx.size < max(self.min_stars, 0.7 * expected)
+        ):
+            # few of the stars that should be there matched: a jump? search wider and keep
+            # whichever explains more events
+            wide = best_translation(
                 det,
                 s.weight,
                 self.map,
@@ -86,6 +91,8 @@ class StarTracker(Block):
                 self.inlier_px,
                 self.centroid_sigma_px,
             )
+            if wide is not None and (m is None or wide.score > m.score):
+                m = wide
         if m is None or m.map_idx.size < self.min_stars:
             self._fail(s, det)
             return
@@ -122,6 +129,11 @@ class StarTracker(Block):
         self._publish(
             s, True, det.shape[0], self._stamp(t_mean), m.cov, m.map_idx.size, m.residual_px
         )
+
+    def _expected_in_view(self) -> int:
+        on = self.map + self.t_est
+        inside = (on[:, 0] > 5) & (on[:, 0] < self.width_px - 5)
+        return int((inside & (on[:, 1] > 5) & (on[:, 1] < self.height_px - 5)).sum())
 
     def _maintain(self, det: np.ndarray, m) -> None:
         keep = self.misses <= self.drop_after

@@ -84,13 +84,19 @@ class Step:
         on = (t >= self.t).astype(float)
         return self.x * on, self.y * on
 
+    def jumps_us(self, t0_us: int, t1_us: int) -> np.ndarray:
+        at = int(np.ceil(self.t * 1e6 - 1e-6))
+        return np.array([at] if t0_us < at <= t1_us else [], dtype=np.int64)
+
 
 class _Binned:
-    """Values drawn per time bin of 1/rate_hz, generated lazily in time order."""
+    """Values drawn per time bin of 1/rate_hz, generated lazily in time order (in chunks
+    that double, so a long run does not copy its history on every call)."""
 
     def __init__(self, rate_hz: float, rng: np.random.Generator) -> None:
         self.rate, self.rng = rate_hz, rng
         self.values = np.zeros((0, 2))
+        self.n = 0
 
     def _draw(self, n: int) -> np.ndarray:
         raise NotImplementedError
@@ -98,10 +104,20 @@ class _Binned:
     def sample(self, t: np.ndarray):
         bins = np.floor(np.asarray(t) * self.rate).astype(np.int64)
         need = int(bins.max()) + 1 if bins.size else 0
-        if need > len(self.values):
-            self.values = np.vstack([self.values, self._draw(need - len(self.values))])
+        if need > self.n:
+            if need > len(self.values):
+                grown = np.zeros((max(need, 2 * len(self.values)), 2))
+                grown[: self.n] = self.values[: self.n]
+                self.values = grown
+            self.values[self.n : need] = self._draw(need - self.n)
+            self.n = need
         v = self.values[np.maximum(bins, 0)]
         return v[:, 0], v[:, 1]
+
+    def jumps_us(self, t0_us: int, t1_us: int) -> np.ndarray:
+        """The first whole us of each bin that starts in (t0, t1]: where the value jumps."""
+        k = np.arange(np.floor(t0_us * self.rate / 1e6) + 1, np.floor(t1_us * self.rate / 1e6) + 1)
+        return np.ceil(k * 1e6 / self.rate - 1e-6).astype(np.int64)
 
 
 class Jitter(_Binned):
@@ -121,7 +137,7 @@ class RandomWalk(_Binned):
         self.step_sigma = sigma_arcsec_per_sqrt_s / math.sqrt(rate_hz)
 
     def _draw(self, n: int) -> np.ndarray:
-        last = self.values[-1] if len(self.values) else np.zeros(2)
+        last = self.values[self.n - 1] if self.n else np.zeros(2)
         return last + np.cumsum(self.rng.normal(0.0, self.step_sigma, (n, 2)), axis=0)
 
 
@@ -156,6 +172,13 @@ class Disturbance:
 
     def __init__(self, nominal: list, jitter: list) -> None:
         self.nominal, self.jitter = nominal, jitter
+
+    def jumps_us(self, t0_us: int, t1_us: int) -> np.ndarray:
+        """Times in (t0, t1] where the drift is discontinuous (jitter redraws, steps)."""
+        parts = [
+            c.jumps_us(t0_us, t1_us) for c in self.nominal + self.jitter if hasattr(c, "jumps_us")
+        ]
+        return np.unique(np.concatenate(parts)) if parts else np.zeros(0, np.int64)
 
     def sample(self, t_s: np.ndarray):
         """(x, y, nominal_x, nominal_y) in arcsec at times ``t_s`` (increasing)."""

@@ -20,7 +20,13 @@ from ultrafine.blocks.sim.merge import merge_events
 from ultrafine.blocks.sim.noise import BackgroundActivity
 from ultrafine.blocks.sim.pixels import PixelArray, PixelParams
 from ultrafine.blocks.sim.render import StarRenderer
-from ultrafine.blocks.sim.samples import drift_at, motion_steps, stage_at, stage_change_times
+from ultrafine.blocks.sim.samples import (
+    drift_at,
+    drift_jump_times,
+    motion_steps,
+    stage_at,
+    stage_change_times,
+)
 from ultrafine.blocks.sim.star_field import StarField, field_params_error
 from ultrafine.runtime.block import Block, Input, Output, every
 from ultrafine.runtime.params import Param, ParamError
@@ -144,6 +150,9 @@ class EventCameraSim(Block):
         if t0 < 0:
             return  # the first tick at t = 0 has no window behind it
         times = np.arange(t0, t_us + 1, self.step_us, dtype=np.int64)
+        jumps = drift_jump_times(self.drift.history, t0, t_us)
+        if jumps.size:  # the drift's own sample times around its jumps
+            times = np.union1d(times, jumps)
         moves = stage_change_times(self.stage.history, t0, t_us)
         if moves.size:  # the image jumps at the move, not over the step before it
             times = np.union1d(times, np.concatenate([moves - 1, moves]))

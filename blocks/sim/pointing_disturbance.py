@@ -72,6 +72,12 @@ class PointingDisturbance(Block):
         k = np.arange(self._next_sample, k_end)
         self._next_sample = k_end
         times_us = np.round(k * (1e6 / self.sample_hz)).astype(np.int64)
+        # a sample 1 us before each jump holds the old value: interpolating between samples
+        # then moves the image at the jump, not over the sample interval before it
+        jumps = self._model.jumps_us(t_us, t_end_us)  # a jump at t_end needs t_end - 1 here
+        if jumps.size:
+            times_us = np.union1d(times_us, jumps - 1)
+            times_us = times_us[(times_us >= t_us) & (times_us < t_end_us)]
         x, y, nx, ny = self._model.sample(times_us / 1e6)
         self.drift.publish(
             DriftSamples(
@@ -83,5 +89,6 @@ class PointingDisturbance(Block):
                 y_arcsec=y,
                 nominal_x_arcsec=nx,
                 nominal_y_arcsec=ny,
+                jumps_us=jumps,
             )
         )

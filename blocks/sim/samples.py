@@ -42,6 +42,17 @@ def stage_at(history: Iterable, times_us: np.ndarray):
     return x[i], y[i]
 
 
+def drift_jump_times(history: Iterable, t0_us: int, t1_us: int) -> np.ndarray:
+    """Both sides (t - 1 and t) of the drift's jumps in (t0, t1]: the simulation steps
+    there, so a jump stays a jump."""
+    jumps = [m.jumps_us for m in history if m.jumps_us is not None and len(m.jumps_us)]
+    if not jumps:
+        return np.zeros(0, np.int64)
+    j = np.concatenate(jumps)
+    j = j[(j > t0_us) & (j <= t1_us)]
+    return np.unique(np.concatenate([j - 1, j]))
+
+
 def stage_change_times(history: Iterable, t0_us: int, t1_us: int) -> np.ndarray:
     """Times in (t0, t1] at which the reported stage position changes."""
     msgs = list(history)

@@ -71,7 +71,13 @@ def test_block_publishes_windows_ahead_with_every_sample_once():
     h.run_timers(until_us=1_000_000)
     msgs = h.outputs["drift"]
     times = np.concatenate([m.times_us for m in msgs])
-    assert np.array_equal(times, np.arange(0, 1_000_000, 1000))
+    jumps = np.concatenate([m.jumps_us for m in msgs])
+    assert np.array_equal(np.unique(jumps), np.arange(10_000, 1_000_001, 10_000))  # 100 Hz
+    # the 1 kHz grid, plus one sample 1 us before each jitter redraw holding the old value
+    assert np.array_equal(times, np.union1d(np.arange(0, 1_000_000, 1000), jumps - 1))
+    jitter = np.concatenate([m.x_arcsec - m.nominal_x_arcsec for m in msgs])
+    before, after = np.searchsorted(times, 19_999), np.searchsorted(times, 20_000)
+    assert jitter[before] == jitter[np.searchsorted(times, 19_000)] != jitter[after]
     assert all(m.t_us == m.t_start_us and m.times_us[0] >= m.t_start_us for m in msgs)
 
 
