@@ -80,7 +80,8 @@ class TranslationEstimate(Message):
     """Where the star field is now minus where it was at the map origin, in px.
 
     ``t_us`` is the time the estimate refers to (the mean time of the events behind it,
-    not the end of the window). ``valid`` is false when there is no estimate (state
+    not the end of the window). The map origin is where the field was, on average, over
+    [origin_start_us, origin_end_us). ``valid`` is false when there is no estimate (state
     acquiring or lost). ``cov_px2`` is the 2x2 covariance of (x_px, y_px).
     """
 
@@ -90,6 +91,8 @@ class TranslationEstimate(Message):
     cov_px2: Any = None
     state: str = "acquiring"
     origin_t_us: int = 0
+    origin_start_us: int = 0  # the window the map was taken from (latency corrected)
+    origin_end_us: int = 0
     inliers: int = 0
     residual_px: float = 0.0
     detections: int = 0

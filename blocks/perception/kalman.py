@@ -53,6 +53,7 @@ class TranslationKalmanFilter(Block):
         self.kf = kf
         self.t_us: int | None = None
         self.origin: int | None = None
+        self.origin_window = (0, 0)
         self.gated_in_row = self.gated_total = self.updates = 0
         self._cmd_applied = np.zeros(2)  # stage target (um) already fed to the filter
         self._innovations = np.zeros((2, 2))
@@ -61,6 +62,7 @@ class TranslationKalmanFilter(Block):
         self.kf.x = np.array([z[0], z[1], 0.0, 0.0])
         self.kf.P = np.diag([r[0, 0], r[1, 1], 100.0, 100.0])
         self.t_us, self.origin = m.t_us, m.origin_t_us
+        self.origin_window = (m.origin_start_us, m.origin_end_us)
         self.gated_in_row = 0
 
     def _control(self) -> np.ndarray:
@@ -143,6 +145,8 @@ class TranslationKalmanFilter(Block):
                 cov_px2=self.kf.P[:2, :2].copy(),
                 state=m.state,
                 origin_t_us=self.origin or 0,
+                origin_start_us=self.origin_window[0],
+                origin_end_us=self.origin_window[1],
                 inliers=m.inliers,
                 residual_px=m.residual_px,
                 detections=m.detections,

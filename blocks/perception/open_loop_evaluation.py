@@ -37,19 +37,38 @@ class OpenLoopEvaluation(Block):
         self.batches = self.valid = 0
         self._origin: tuple[int, float, float] | None = None
 
-    def _truth_at(self, t_us: float):
+    def _truth(self, kind: str):
+        """(times, x, y) of the truth received so far, jitter included (total) or not."""
         msgs = [m for m in self.truth.history if len(m.times_us)]
         if not msgs:
             return None
+        kx, ky = ("x_px", "y_px") if kind == "total" else ("nominal_x_px", "nominal_y_px")
         t = np.concatenate([m.times_us for m in msgs])
-        if not t[0] <= t_us <= t[-1]:
-            return None
-        kx, ky = (
-            ("x_px", "y_px") if self.truth_kind == "total" else ("nominal_x_px", "nominal_y_px")
+        return (
+            t,
+            np.concatenate([getattr(m, kx) for m in msgs]),
+            np.concatenate([getattr(m, ky) for m in msgs]),
         )
-        x = np.concatenate([getattr(m, kx) for m in msgs])
-        y = np.concatenate([getattr(m, ky) for m in msgs])
+
+    def _truth_at(self, t_us: float):
+        truth = self._truth(self.truth_kind)
+        if truth is None or not truth[0][0] <= t_us <= truth[0][-1]:
+            return None
+        t, x, y = truth
         return float(np.interp(t_us, t, x)), float(np.interp(t_us, t, y))
+
+    def _origin_of(self, e: TranslationEstimate):
+        """Where the field really was when the map was taken: the total truth averaged
+        over the origin window (the map is an average over it, jitter and all)."""
+        truth = self._truth("total")
+        if truth is None:
+            return None
+        t, x, y = truth
+        inside = (t >= e.origin_start_us) & (t < e.origin_end_us)
+        if e.origin_end_us <= e.origin_start_us or not inside.any():
+            at = self._truth_at(e.origin_t_us)
+            return None if at is None else at
+        return float(x[inside].mean()), float(y[inside].mean())
 
     @on(estimate)
     def score(self, e: TranslationEstimate) -> None:
@@ -59,7 +78,7 @@ class OpenLoopEvaluation(Block):
         if not e.valid:
             return
         if self._origin is None or self._origin[0] != e.origin_t_us:
-            at = self._truth_at(e.origin_t_us)
+            at = self._origin_of(e)
             if at is None:
                 return
             self._origin = (e.origin_t_us, *at)

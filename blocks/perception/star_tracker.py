@@ -60,6 +60,7 @@ class StarTracker(Block):
         self.v_est = np.zeros(2)
         self.t_last_us: int | None = None
         self.origin_t_us = 0
+        self.origin_window = (0, 0)
         self.failures = 0
         self.windows = self.estimates = self.reacquired = 0
 
@@ -110,6 +111,7 @@ class StarTracker(Block):
         self.map, self.misses = det.copy(), np.zeros(det.shape[0], dtype=np.int64)
         self.state = "tracking"
         self.origin_t_us = self._stamp(np.average(s.t_mean_us, weights=s.weight))
+        self.origin_window = (self._stamp(s.t_start_us), self._stamp(s.t_end_us))
         self.t_est, self.v_est, self.t_last_us = np.zeros(2), np.zeros(2), s.t_end_us
         self.estimates += 1
         cov = np.eye(2) * self.centroid_sigma_px**2 / det.shape[0]
@@ -186,6 +188,8 @@ class StarTracker(Block):
                 cov_px2=cov if cov is not None else np.full((2, 2), np.nan),
                 state=self.state,
                 origin_t_us=self.origin_t_us,
+                origin_start_us=self.origin_window[0],
+                origin_end_us=self.origin_window[1],
                 inliers=inliers,
                 residual_px=residual,
                 detections=detections,
