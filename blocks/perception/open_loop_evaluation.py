@@ -22,7 +22,7 @@ class OpenLoopEvaluation(Block):
     estimate = Input(TranslationEstimate, doc="tracker or filter output")
     truth = Input(PointingTruth, doc="true translation samples", keep=512)
     ifov_arcsec = Param(4.219, doc="angle of one pixel (NOTES.md default)", unit="arcsec", gt=0)
-    skip_s = Param(0.0, doc="ignore estimates before this graph time (start-up)", unit="s", min=0)
+    skip_s = Param(0.0, doc="ignore windows ending by this graph time (start-up)", unit="s", min=0)
     filename = Param("trajectory.csv", doc="file written in the run folder")
     truth_kind = Param(
         "total",
@@ -72,7 +72,7 @@ class OpenLoopEvaluation(Block):
 
     @on(estimate)
     def score(self, e: TranslationEstimate) -> None:
-        if e.t_us < self.skip_s * 1e6:
+        if (e.t_end_us or e.t_us) <= self.skip_s * 1e6:  # windows that end by skip_s
             return
         self.batches += 1
         if not e.valid:

@@ -15,7 +15,8 @@ class StarDetector(Block):
     pixels around it: centroid weighted by event counts, spread along its axes, size.
 
     Single hot pixels (fewer than ``min_pixels`` pixels), streaks (elongation above
-    ``max_elongation``) and blobs cut by the sensor's edge are rejected and counted.
+    ``max_elongation``), blobs cut by the sensor's edge, and blobs that do not stand out of
+    the frame's mean density (a flash) are rejected and counted.
     """
 
     frame = Input(EventFrame, doc="event frame (denoised or not)")
@@ -37,6 +38,12 @@ class StarDetector(Block):
         unit="px",
         min=0,
     )
+    contrast = Param(
+        10.0,
+        doc="a blob needs this many times the events of an average patch of its size "
+        "(a flash lifts every patch)",
+        min=0,
+    )
     polarity = Param(
         "both",
         doc="which events make a centroid: both, or ON only (where the star is now)",
@@ -53,6 +60,11 @@ class StarDetector(Block):
     @on(frame)
     def detect(self, f: EventFrame) -> None:
         weights = f.count if self.polarity == "both" else f.on_count
+        # a flash lights the whole sensor: a blob must stand out of the frame's mean density
+        # (applied to the peaks already, so a flash costs no blob measurements)
+        cells = -(-f.width // self.cell_px) * -(-f.height // self.cell_px)
+        background = 9.0 * float(weights.sum()) / cells  # mean weight of 3 x 3 cells
+        threshold = self.min_events + self.contrast * background
         blobs = find_blobs(
             f.x,
             f.y,
@@ -62,7 +74,7 @@ class StarDetector(Block):
             f.height,
             self.cell_px,
             self.radius_px,
-            self.min_events,
+            threshold,
         )
         ok = (blobs["n_pixels"] >= self.min_pixels) & (
             blobs["sigma_major"] <= self.max_elongation * np.maximum(blobs["sigma_minor"], 0.3)

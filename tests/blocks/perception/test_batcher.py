@@ -1,0 +1,65 @@
+"""The batcher: windows, empty windows, late and duplicated events, event-count windows."""
+
+from __future__ import annotations
+
+import numpy as np
+from events_util import events, packet
+
+from ultrafine.blocks.perception.batcher import Batcher
+from ultrafine.runtime.harness import BlockHarness
+
+
+def test_fixed_windows_including_empty_ones():
+    h = BlockHarness(Batcher, {"window_ms": 10.0})
+    h.feed("packets", packet(events([1, 2, 3], [1, 1, 1], [1_000, 12_000, 14_000]), 0, 20_000))
+    h.feed("packets", packet(events([], [], []), 20_000, 40_000))
+    batches = h.outputs["events"]
+    assert [(b.t_start_us, b.t_end_us) for b in batches] == [
+        (0, 10_000),
+        (10_000, 20_000),
+        (20_000, 30_000),
+        (30_000, 40_000),
+    ]
+    assert [len(b.events) for b in batches] == [1, 2, 0, 0]
+    f = h.outputs["frame"][1]
+    assert list(f.x) == [2, 3] and list(f.count) == [1, 1]
+
+
+def test_a_window_waits_for_the_packet_that_completes_it():
+    h = BlockHarness(Batcher, {"window_ms": 10.0})
+    h.feed("packets", packet(events([5], [5], [2_000]), 0, 5_000))
+    assert h.outputs["events"] == []
+    h.feed("packets", packet(events([6], [5], [7_000]), 5_000, 10_000))
+    (b,) = h.outputs["events"]
+    assert list(b.events["x"]) == [5, 6]
+
+
+def test_late_and_duplicated_events_are_dropped_and_counted():
+    h = BlockHarness(Batcher, {"window_ms": 10.0})
+    h.feed("packets", packet(events([1], [1], [5_000]), 0, 10_000))
+    # 3_000 belongs to a window already emitted; (4, 4, 12_000) comes twice; 15_000 before
+    # 11_000 within the packet is only out of order, and is sorted
+    late = events([9, 4, 4, 7, 8], [9, 4, 4, 7, 8], [3_000, 12_000, 12_000, 15_000, 11_000])
+    h.feed("packets", packet(late, 10_000, 20_000))
+    h.stop()
+    b = h.outputs["events"][1]
+    assert list(b.events["t"]) == [11_000, 12_000, 15_000]
+    assert h.metrics["block_late_events"] == 1 and h.metrics["block_duplicate_events"] == 1
+
+
+def test_event_count_windows():
+    h = BlockHarness(Batcher, {"window_events": 3})
+    ts = np.arange(0, 8_000, 1_000)
+    h.feed("packets", packet(events(np.arange(8), np.zeros(8, int), ts), 0, 8_000))
+    assert [len(b.events) for b in h.outputs["events"]] == [3, 3]
+    assert h.outputs["events"][1].t_start_us == 3_000
+
+
+def test_frame_counts_polarity_and_mean_time():
+    h = BlockHarness(Batcher, {"window_ms": 10.0})
+    ev = events([3, 3, 3, 4], [2, 2, 2, 2], [1_000, 2_000, 6_000, 3_000], [1, 0, 1, 0])
+    h.feed("packets", packet(ev, 0, 10_000))
+    f = h.outputs["frame"][0]
+    i = list(zip(f.x, f.y, strict=True)).index((3, 2))
+    assert f.count[i] == 3 and f.on_count[i] == 2 and f.t_mean_us[i] == 3_000
+    assert f.to_dense()[2, 3] == 1 and f.to_dense().sum() == 2
