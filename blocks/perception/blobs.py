@@ -69,11 +69,12 @@ def _measure(x, y, w, t, px, py, r):
     ww = np.where(inside, w[None, :], 0.0)
     sw = ww.sum(axis=1)
     safe = np.where(sw > 0, sw, 1.0)
-    mx = (ww * dx).sum(axis=1) / safe
-    my = (ww * dy).sum(axis=1) / safe
-    cxx = (ww * dx * dx).sum(axis=1) / safe - mx * mx
-    cyy = (ww * dy * dy).sum(axis=1) / safe - my * my
-    cxy = (ww * dx * dy).sum(axis=1) / safe - mx * my
+    wdx, wdy = ww * dx, ww * dy  # (ww * dx) * dx is what ww * dx * dx computes
+    mx = wdx.sum(axis=1) / safe
+    my = wdy.sum(axis=1) / safe
+    cxx = (wdx * dx).sum(axis=1) / safe - mx * mx
+    cyy = (wdy * dy).sum(axis=1) / safe - my * my
+    cxy = (wdx * dy).sum(axis=1) / safe - mx * my
     half_tr, det = (cxx + cyy) / 2, cxx * cyy - cxy * cxy
     disc = np.sqrt(np.maximum(half_tr * half_tr - det, 0.0))
     major = np.sqrt(np.maximum(half_tr + disc, 0.0))

@@ -65,11 +65,11 @@ class HotPixelFilter(Block):
     def _judge(self, idx: np.ndarray, rate: np.ndarray, f: EventFrame, t: int) -> None:
         w = f.width
         x, y = idx % w, idx // w
-        # the 8 neighbours of every pixel at once, (n, 8); off the sensor counts as quiet
-        nx, ny = x[:, None] + _NB_DX, y[:, None] + _NB_DY
+        # the 8 neighbours of every pixel at once, (8, n); off the sensor counts as quiet
+        nx, ny = x + _NB_DX[:, None], y + _NB_DY[:, None]
         ok = (nx >= 0) & (nx < w) & (ny >= 0) & (ny < f.height)
         r = self._rates_now(np.where(ok, ny * w + nx, 0), t)
-        busiest = np.maximum(np.where(ok, r, 0.0).max(axis=1), 0.0)
+        busiest = np.maximum(np.where(ok, r, 0.0).max(axis=0), 0.0)
         self._hot[idx[rate > self.ratio * busiest]] = True
 
     def stop(self) -> None:

@@ -56,7 +56,7 @@ class MedianFilter(Block):
             keep = own >= majority
             # a pixel without events turns on only next to pixels that are not isolated
             crowded = active[own >= 2]
-            cand = np.unique((crowded[:, None] + g.offsets[None, :]).ravel())
+            cand = _unique((crowded[:, None] + g.offsets[None, :]).ravel())
             cand = cand[(g.grid[cand] == 0) & g.inside(cand)]
             fill = cand[g.neighbourhood_sum(cand) >= majority]
         finally:
@@ -85,6 +85,16 @@ class MedianFilter(Block):
         out = subset(f, keep)
         on_y, on_x = np.nonzero(med & (img == 0))
         return _with_pixels(out, on_x, on_y) if on_x.size else out
+
+
+def _unique(a: np.ndarray) -> np.ndarray:
+    """``np.unique(a)`` of a 1-d integer array, by sorting (numpy >= 2.3's ``np.unique``
+    hashes, which is several times slower on these few thousand values)."""
+    s = np.sort(a)
+    first = np.empty(s.size, dtype=bool)
+    first[:1] = True
+    np.not_equal(s[1:], s[:-1], out=first[1:])
+    return s[first]
 
 
 def _with_pixels(f: EventFrame, x: np.ndarray, y: np.ndarray) -> EventFrame:

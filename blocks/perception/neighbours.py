@@ -31,8 +31,9 @@ class PixelGrid:
     def neighbourhood_sum(self, f: np.ndarray, include_centre: bool = True) -> np.ndarray:
         """Sum of the marked values in the (2r+1)^2 window around each flat index."""
         offsets = self.offsets if include_centre else self.offsets[self.offsets != 0]
-        # one gather of the whole (n, (2r+1)^2) window, summed exactly in int64
-        return self.grid[f[:, None] + offsets].sum(axis=1, dtype=np.int64)
+        # one gather of the whole ((2r+1)^2, n) window, summed exactly in int64 (summing
+        # down the columns is several times faster than along rows this short)
+        return self.grid[offsets[:, None] + f].sum(axis=0, dtype=np.int64)
 
     def inside(self, f: np.ndarray) -> np.ndarray:
         x, y = self.unflat(f)
