@@ -40,13 +40,16 @@ def best_translation(
     if det.shape[0] == 0 or stars.shape[0] == 0:
         return None
     disp = det[:, None, :] - stars[None, :, :]  # (K, P, 2): each pair's translation
-    near = np.linalg.norm(disp - t_pred, axis=2) <= gate_px
+    off = disp - t_pred
+    near = off[..., 0] ** 2 + off[..., 1] ** 2 <= gate_px**2
     hyp = disp[near]  # (H, 2)
     if hyp.shape[0] == 0:
         return None
     # for each hypothesis, each map star's distance to its nearest detection
     pred = stars[None, :, :] + hyp[:, None, :]  # (H, P, 2)
-    d = np.linalg.norm(pred[:, :, None, :] - det[None, None, :, :], axis=3)  # (H, P, K)
+    dx = pred[:, :, None, 0] - det[None, None, :, 0]
+    dy = pred[:, :, None, 1] - det[None, None, :, 1]
+    d = np.sqrt(dx * dx + dy * dy)  # (H, P, K)
     nearest = d.min(axis=2)
     which = d.argmin(axis=2)
     hits = nearest <= inlier_px

@@ -77,10 +77,7 @@ class StarTracker(Block):
         m = best_translation(
             det, s.weight, self.map, t_pred, gate, self.inlier_px, self.centroid_sigma_px
         )
-        expected = self._expected_in_view()
-        if gate < self.search_px and (
-            m is None or m.map_idx.size < max(self.min_stars, 0.7 * expected)
-        ):
+        if gate < self.search_px and self._weak(m, s):
             # few of the stars that should be there matched: a jump? search wider and keep
             # whichever explains more events
             wide = best_translation(
@@ -132,6 +129,16 @@ class StarTracker(Block):
             s, True, det.shape[0], self._stamp(t_mean), m.cov, m.map_idx.size, m.residual_px
         )
 
+    def _weak(self, m, s: StarList) -> bool:
+        """Whether the match near the prediction leaves doubt: too few stars, or most of
+        the window's events unexplained (after a jump, leftovers where the stars were can
+        match near the prediction while the bright blobs are elsewhere)."""
+        if m is None or m.map_idx.size < self.min_stars:
+            return True
+        return m.map_idx.size < 0.7 * self._expected_in_view() and m.score < 0.6 * float(
+            np.sum(s.weight)
+        )
+
     def _expected_in_view(self) -> int:
         on = self.map + self.t_est
         inside = (on[:, 0] > 5) & (on[:, 0] < self.width_px - 5)
@@ -147,14 +154,12 @@ class StarTracker(Block):
             & (on_sensor[:, 1] < self.height_px + 1)
         )
         if m.map_idx.size < self.add_below:
-            untracked = np.setdiff1d(np.arange(det.shape[0]), m.det_idx)
+            matched = np.zeros(det.shape[0], dtype=bool)
+            matched[m.det_idx] = True
+            untracked = np.flatnonzero(~matched)
             if untracked.size:
-                far = (
-                    np.linalg.norm(
-                        (det[untracked, None, :] - self.t_est) - self.map[None, :, :], axis=2
-                    ).min(axis=1)
-                    > 3 * self.inlier_px
-                )
+                gap = (det[untracked, None, :] - self.t_est) - self.map[None, :, :]
+                far = (gap**2).sum(axis=2).min(axis=1) > (3 * self.inlier_px) ** 2
                 new = det[untracked[far]] - self.t_est
                 self.map = np.vstack([self.map[keep], new])
                 self.misses = np.concatenate([self.misses[keep], np.zeros(len(new), np.int64)])
