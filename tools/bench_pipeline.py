@@ -21,10 +21,8 @@ the system time is at least each stage's, so a share lies between 0 and 1).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -39,6 +37,7 @@ from ultrafine.blocks.sim.event_camera import EventCameraSim
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.results import host_info, versions
+from ultrafine.tools.benchkit import Targets, verdict_for, write_json
 
 SEQUENCE_S = 35.0  # the paper's benchmark sequence
 QUICK_S = 3.0
@@ -56,7 +55,7 @@ PAPER = {
 }
 DESKTOP_MS = PAPER["desktop (i7-8700 + Titan X)"][0]
 # name -> (label, unit, target, "max" if the value must stay at or below it else "min")
-TARGETS: dict[str, tuple[str, str, float | None, str]] = {
+TARGETS: Targets = {
     "system_median_ms": ("system time per batch, median", "ms", 0.3, "max"),
     "system_p99_ms": ("system time per batch, p99", "ms", 1.0, "max"),
     "system_rate_hz": ("rate it allows (1 / median)", "Hz", None, "min"),
@@ -218,13 +217,7 @@ def measure(quick: bool) -> tuple[dict[str, float], dict]:
     return values, counts
 
 
-def verdict(name: str, value: float) -> str:
-    """'ok', 'MISSED' or '-' (no target) for one measurement."""
-    _, _, target, sense = TARGETS[name]
-    if target is None:
-        return "-"
-    good = value <= target if sense == "max" else value >= target
-    return "ok" if good else "MISSED"
+verdict = verdict_for(TARGETS)
 
 
 def _pct(share: float) -> str:
@@ -304,20 +297,15 @@ def main(argv: list[str]) -> int:
     host, vers = host_info(), versions()
     print(report(values, counts, host, vers))
     if args.json:
-        out = {
-            "quick": args.quick,
-            "host": host,
-            "versions": vers,
-            "measurements": values,
-            "counts": counts,
-            "paper": {
+        write_json(
+            args.json,
+            args.quick,
+            TARGETS,
+            values,
+            counts=counts,
+            paper={
                 m: {"system_ms": s, "detection_ms": d, "median_ms": md}
                 for m, (s, d, md) in PAPER.items()
             },
-            "targets": {
-                k: {"value": t[2], "unit": t[1], "bound": t[3]} for k, t in TARGETS.items()
-            },
-            "verdicts": {k: verdict(k, values[k]) for k in TARGETS},
-        }
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+        )
     return 0

@@ -32,12 +32,13 @@ from ultrafine.runtime.messages import Blob
 from ultrafine.runtime.params import Param
 from ultrafine.runtime.results import host_info, versions
 from ultrafine.runtime.runner import run_graph
+from ultrafine.tools.benchkit import Targets, verdict_for, write_json
 
 STAMPS = ("perf_counter_ns", "monotonic_ns")
 MB = 1_000_000
 HERE = "ultrafine.tools.bench_runtime"
 # name -> (label, unit, target, "max" if the value must stay at or below it else "min")
-TARGETS: dict[str, tuple[str, str, float | None, str]] = {
+TARGETS: Targets = {
     "hop_median_us": ("in-process hop, median", "us", 10.0, "max"),
     "hop_p99_us": ("in-process hop, p99", "us", None, "max"),
     "two_process_p50_us": ("2 processes, small msg, p50", "us", 300.0, "max"),
@@ -176,13 +177,7 @@ def measure(quick: bool, work: Path) -> tuple[dict[str, float], dict[str, int]]:
     return values, counts
 
 
-def verdict(name: str, value: float) -> str:
-    """'ok', 'MISSED' or '-' (no target) for one measurement."""
-    _, _, target, sense = TARGETS[name]
-    if target is None:
-        return "-"
-    good = value <= target if sense == "max" else value >= target
-    return "ok" if good else "MISSED"
+verdict = verdict_for(TARGETS)
 
 
 def report(values: dict[str, float], counts: dict[str, int], host: dict, vers: dict) -> str:
@@ -222,16 +217,5 @@ def main(argv: list[str]) -> int:
     host, vers = host_info(), versions()
     print(report(values, counts, host, vers))
     if args.json:
-        out = {
-            "quick": args.quick,
-            "host": host,
-            "versions": vers,
-            "measurements": values,
-            "counts": counts,
-            "targets": {
-                k: {"value": t[2], "unit": t[1], "bound": t[3]} for k, t in TARGETS.items()
-            },
-            "verdicts": {k: verdict(k, v) for k, v in values.items()},
-        }
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+        write_json(args.json, args.quick, TARGETS, values, counts=counts)
     return 0

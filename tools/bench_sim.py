@@ -28,13 +28,14 @@ from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.loader import load_graph
 from ultrafine.runtime.results import host_info, versions
 from ultrafine.runtime.runner import run_graph
+from ultrafine.tools.benchkit import Targets, verdict_for, write_json
 
 GRAPH = Path(__file__).resolve().parent.parent / "graphs" / "sim-events.yaml"
 NOISE_SHOT_HZ = 20.0  # per pixel: 18 million noise events per second of graph time
 MAG_LIMITS = (8.6, 9.0, 9.5, 10.0)  # 3 .. 15 stars in view at the default pointing (G <= 10)
 SHOT_RATES_HZ = (0.05, 0.5, 2.0, 5.0)  # per pixel
 # name -> (label, unit, target, "max" if the value must stay at or below it else "min")
-TARGETS: dict[str, tuple[str, str, float | None, str]] = {
+TARGETS: Targets = {
     "circle_realtime_x": ("45 s circle, realtime factor", "x", 20.0, "min"),
     "circle_camera_median_ms": ("45 s circle, camera per tick", "ms", None, "max"),
     "noise_events_per_s": ("dense noise, events per wall s", "Mev/s", 10.0, "min"),
@@ -98,13 +99,7 @@ def measure(quick: bool, work: Path) -> tuple[dict[str, float], dict[str, list[d
     return values, tables
 
 
-def verdict(name: str, value: float) -> str:
-    """'ok', 'MISSED' or '-' (no target) for one measurement."""
-    _, _, target, sense = TARGETS[name]
-    if target is None:
-        return "-"
-    good = value <= target if sense == "max" else value >= target
-    return "ok" if good else "MISSED"
+verdict = verdict_for(TARGETS)
 
 
 def _table(rows: list[dict], key: str, label: str) -> list[str]:
@@ -154,16 +149,5 @@ def main(argv: list[str]) -> int:
     host, vers = host_info(), versions()
     print(report(values, tables, host, vers))
     if args.json:
-        out = {
-            "quick": args.quick,
-            "host": host,
-            "versions": vers,
-            "measurements": values,
-            "scaling": tables,
-            "targets": {
-                k: {"value": t[2], "unit": t[1], "bound": t[3]} for k, t in TARGETS.items()
-            },
-            "verdicts": {k: verdict(k, v) for k, v in values.items()},
-        }
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+        write_json(args.json, args.quick, TARGETS, values, scaling=tables)
     return 0
