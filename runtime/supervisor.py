@@ -118,6 +118,7 @@ def run_processes(
         t0_ns = time.monotonic_ns() + 50_000_000  # everyone starts on the same tick
         for child in children:
             child.send(f"go {t0_ns}")
+        print(f"ultrafine: {len(children)} processes running", file=sys.stderr, flush=True)
         while True:
             if stop_requested():
                 break

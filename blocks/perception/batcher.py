@@ -29,13 +29,17 @@ class Batcher(Block):
         min=0.1,
         max=10_000,
     )
+    window_hz = Param(
+        0.0, doc="if > 0: windows per second (overrides window_ms)", unit="Hz", min=0, max=10_000
+    )
     window_events = Param(0, doc="if > 0: windows of this many events instead of fixed time", min=0)
 
     def start(self) -> None:
         self._pending: list[np.ndarray] = []
         self._win_start = 0
         self._size = (1280, 720)
-        self.window_us = int(round(self.window_ms * 1000))
+        ms = 1000.0 / self.window_hz if self.window_hz > 0 else self.window_ms
+        self.window_us = int(round(ms * 1000))
         self.late = self.duplicates = self.windows = 0
 
     @on(packets)

@@ -6,7 +6,7 @@ import numpy as np
 from filterpy.kalman import KalmanFilter as FilterPyKF
 
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
-from ultrafine.blocks.messages.stage import StageCommand
+from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param
 
@@ -25,6 +25,13 @@ class TranslationKalmanFilter(Block):
     measurement = Input(TranslationEstimate, doc="tracker output")
     command = Input(
         StageCommand, doc="stage targets (closed loop); none in open loop", required=False, keep=64
+    )
+    stage = Input(
+        StageState,
+        doc="the stage's actual position: when wired, u is the motion it achieved, not the "
+        "one commanded",
+        required=False,
+        keep=512,
     )
     state = Output(FilterState, doc="filtered position, velocity and covariance")
     q_px_s2 = Param(
@@ -56,17 +63,27 @@ class TranslationKalmanFilter(Block):
         self.origin_window = (0, 0)
         self.gated_in_row = self.gated_total = self.updates = 0
         self._cmd_applied = np.zeros(2)  # stage target (um) already fed to the filter
+        self._stage_applied = np.zeros(2)  # stage position (um) already fed to the filter
         self._innovations = np.zeros((2, 2))
 
     def _reset(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
+        if self.stage.history:
+            self._stage_applied = self._stage_at(m.t_us)
         self.kf.x = np.array([z[0], z[1], 0.0, 0.0])
         self.kf.P = np.diag([r[0, 0], r[1, 1], 100.0, 100.0])
         self.t_us, self.origin = m.t_us, m.origin_t_us
         self.origin_window = (m.origin_start_us, m.origin_end_us)
         self.gated_in_row = 0
 
-    def _control(self) -> np.ndarray:
-        """Image shift (px) from stage targets received since the last update."""
+    def _control(self, t_us: int) -> np.ndarray:
+        """Image shift (px) the stage made since the last update: from its reported
+        position when wired (a slow or saturated stage lags its commands), else from the
+        targets commanded."""
+        if self.stage.history:
+            now = self._stage_at(t_us)
+            u = -(now - self._stage_applied) / self.pitch_um  # stage +d moves the image -d
+            self._stage_applied = now
+            return u
         latest = self.command.latest
         if latest is None:
             return np.zeros(2)
@@ -74,6 +91,15 @@ class TranslationKalmanFilter(Block):
         u = -(target - self._cmd_applied) / self.pitch_um  # stage +d moves the image -d
         self._cmd_applied = target
         return u
+
+    def _stage_at(self, t_us: int) -> np.ndarray:
+        """The last reported stage position at or before ``t_us`` (um)."""
+        best = None
+        for st in self.stage.history:
+            if st.t_us > t_us:
+                break
+            best = st
+        return np.zeros(2) if best is None else np.array([best.x_um, best.y_um])
 
     @on(measurement)
     def update(self, m: TranslationEstimate) -> None:
@@ -91,7 +117,7 @@ class TranslationKalmanFilter(Block):
             self._publish(m, valid=True, gated=False)
             return
         dt = max((m.t_us - self.t_us) / 1e6, 0.0)
-        self._predict(dt, self._control())
+        self._predict(dt, self._control(m.t_us))
         self.t_us = m.t_us
         y = z - self.kf.H @ self.kf.x
         hph = self.kf.H @ self.kf.P @ self.kf.H.T

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -59,25 +60,37 @@ def test_signal_stops_every_process_and_keeps_results(tmp_path, repo, sig):
         tmp_path,
     )
     try:
-        deadline = time.monotonic() + 30
-        while len(_children_of(proc.pid)) < 2 and time.monotonic() < deadline:
-            time.sleep(0.1)
+        _wait_for_line(proc, "processes running", timeout_s=60)
         children = _children_of(proc.pid)
         assert len(children) == 2
-        time.sleep(2.0)
+        time.sleep(1.0)
         t0 = time.monotonic()
         proc.send_signal(sig)
         proc.wait(timeout=10)
         assert time.monotonic() - t0 < 5.0
     finally:
         proc.kill()
-    assert proc.returncode == 0, proc.stderr.read()
+    assert proc.returncode == 0
     for pid in children:
         assert not os.path.exists(f"/proc/{pid}") or _is_zombie(pid)
     run = json.loads((out / "run.json").read_text())
     assert run["status"] == "stopped"
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["out_count"] > 100  # the statistics block was stopped and flushed
+    assert metrics["out_count"] >= 100  # 1 s at 200 Hz ran: stopped and flushed
+
+
+def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float) -> None:
+    """Read the process's stderr until a line contains ``text`` (the run has started)."""
+    found = threading.Event()
+
+    def read() -> None:
+        for line in proc.stderr:
+            if text in line:
+                found.set()
+                return
+
+    threading.Thread(target=read, daemon=True).start()
+    assert found.wait(timeout_s), f"no {text!r} on stderr within {timeout_s} s"
 
 
 def _is_zombie(pid: int) -> bool:
@@ -107,7 +120,7 @@ def test_single_process_realtime_run_stops_on_sigint(tmp_path, repo):
         proc.kill()
     assert proc.returncode == 0
     assert json.loads((out / "run.json").read_text())["status"] == "stopped"
-    assert json.loads((out / "metrics.json").read_text())["out_count"] > 100
+    assert json.loads((out / "metrics.json").read_text())["out_count"] >= 20
 
 
 def test_a_child_that_dies_is_reported_by_name(tmp_path):

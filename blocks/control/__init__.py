@@ -1,0 +1,1 @@
+"""Closing the loop: the pointing controller and the closed-loop evaluation."""

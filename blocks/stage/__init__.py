@@ -1,0 +1,1 @@
+"""Piezo stages: physical models and the simulated stage block."""

@@ -1,0 +1,83 @@
+"""A simulated piezo stage (the swap-in for hardware): commands in, actual position out."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from ultrafine.blocks.messages.stage import StageCommand, StageState
+from ultrafine.blocks.stage.models import (
+    FlexureParams,
+    FlexureStage,
+    StepperParams,
+    StepperStage,
+)
+from ultrafine.runtime.block import Block, Input, Output, every, on
+from ultrafine.runtime.params import Param
+
+
+class SimulatedStage(Block):
+    """The paper's stepping piezo stage, or a flexure stage, moving the sensor package.
+
+    A command takes effect ``latency_ms`` after it arrives; the stage then moves as its
+    model allows, and its actual position is published at ``rate_hz`` (the simulator reads
+    it, so the image moves when the stage does). Non-finite targets are ignored.
+    """
+
+    command = Input(StageCommand, doc="absolute targets", required=False)
+    state = Output(StageState, doc="actual position and status")
+    model = Param("stepper", doc="which physics", choices=("stepper", "flexure"))
+    rate_hz = Param(1000.0, doc="model update and publication rate", unit="Hz", gt=0)
+    latency_ms = Param(1.0, doc="from command to the start of motion", unit="ms", min=0)
+    travel_um = Param(
+        500.0,
+        doc="+- travel from the centre (the paper's trajectories span 414 um)",
+        unit="um",
+        gt=0,
+    )
+    step_nm = Param(50.0, doc="stepper: nominal step", unit="nm", gt=0)
+    max_step_hz = Param(2000.0, doc="stepper: steps per second per axis", unit="Hz", gt=0)
+    missed_step_prob = Param(0.002, doc="stepper: chance that a step does nothing", min=0, max=1)
+    natural_hz = Param(400.0, doc="flexure: mechanical resonance", unit="Hz", gt=0)
+    hysteresis_um = Param(0.02, doc="flexure: half-width of the hysteresis band", unit="um", min=0)
+
+    def start(self) -> None:
+        if self.model == "stepper":
+            self.stage = StepperStage(
+                StepperParams(
+                    step_nm=self.step_nm,
+                    max_step_hz=self.max_step_hz,
+                    travel_um=self.travel_um,
+                    missed_step_prob=self.missed_step_prob,
+                ),
+                self.rng,
+            )
+        else:
+            self.stage = FlexureStage(
+                FlexureParams(
+                    travel_um=self.travel_um,
+                    natural_hz=self.natural_hz,
+                    hysteresis_um=self.hysteresis_um,
+                ),
+                self.rng,
+            )
+        self._pending: deque[tuple[int, float, float]] = deque()
+        self._last_us = 0
+
+    @on(command)
+    def take(self, cmd: StageCommand) -> None:
+        if math.isfinite(cmd.x_um) and math.isfinite(cmd.y_um):
+            due = self.clock.now_us() + int(round(self.latency_ms * 1000))
+            self._pending.append((due, cmd.x_um, cmd.y_um))
+
+    @every("rate_hz")
+    def step(self, t_us: int) -> None:
+        self.stage.advance((t_us - self._last_us) / 1e6)  # up to now, on the old target
+        self._last_us = t_us
+        while self._pending and self._pending[0][0] <= t_us:
+            _, x, y = self._pending.popleft()
+            self.stage.set_target(x, y)
+        x, y = self.stage.pos
+        self.state.publish(
+            StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=self.stage.status)
+        )

@@ -1,0 +1,57 @@
+"""The closed loop on the simulated stage, from the command line."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+
+
+def test_closed_loop_holds_the_image_and_reports(repo, tmp_path):
+    out = tmp_path / "run"
+    result = subprocess.run(
+        CLI
+        + [
+            "run",
+            str(repo / "graphs/sim-closed-loop.yaml"),
+            "--set",
+            "duration_s=6",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    for key in (
+        "sigma_x_arcsec",
+        "sigma_y_arcsec",
+        "sigma_x_measured_arcsec",
+        "sigma_y_measured_arcsec",
+        "rms_radial_arcsec",
+        "settle_time_s",
+        "saturated_fraction",
+    ):
+        assert key in m
+    # uncorrected, the circle moves the image 150 arcsec in these 6 s
+    assert m["rms_radial_arcsec"] < 10.0 and m["saturated_fraction"] == 0.0
+    with open(out / "residual.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == [
+        "t_us",
+        "err_x_arcsec",
+        "err_y_arcsec",
+        "cmd_x_um",
+        "cmd_y_um",
+        "stage_x_um",
+        "stage_y_um",
+    ]
+    # the circle's x is 180 (cos(wt) - 1) arcsec: -60 arcsec, -14 px, at 6 s; the sensor
+    # follows the image, so the stage is near -14 x 4.86 um
+    assert -80 < float(rows[-1]["stage_x_um"]) < -55
