@@ -1,0 +1,109 @@
+"""The stage over CANopen: the hardware twin of SimulatedStage (same ports).
+
+The block only translates messages; the bus, the CiA 402 drive and all safety (clamps,
+NaN rejection, command deadline, heartbeat) live in ``ultrafine.drivers``. With
+``simulate_drive: true`` it starts the simulated drive on the same (virtual) bus in this
+process, so a graph runs the whole CAN path without hardware.
+"""
+
+from __future__ import annotations
+
+from ultrafine.blocks.messages.stage import StageCommand, StageState
+from ultrafine.blocks.stage.models import (
+    STATUS_FAULT,
+    STATUS_HOLD,
+    STATUS_LIMIT_X,
+    STATUS_LIMIT_Y,
+    STATUS_MOVING,
+)
+from ultrafine.drivers import CanopenStage, SimDrive, StageBusConfig, StageBusError
+from ultrafine.runtime.block import Block, Input, Output, every, on
+from ultrafine.runtime.params import Param, ParamError
+
+
+class CanStage(Block):
+    """A two-axis piezo stage drive on a CAN bus (CiA 402 over CANopen).
+
+    Commands are absolute targets; the actual position from the drive's TPDOs is
+    published at ``rate_hz``. Status bits as SimulatedStage's; FAULT while the drive is
+    lost or not enabled, HOLD while no fresh command has arrived within the deadline.
+    """
+
+    command = Input(StageCommand, doc="absolute targets", required=False)
+    state = Output(StageState, doc="actual position and status")
+    rate_hz = Param(100.0, doc="publication rate of the state", unit="Hz", gt=0)
+    interface = Param("virtual", doc="python-can interface (socketcan on a Jetson)")
+    channel = Param("ultrafine-stage", doc="bus channel (can0 on a Jetson)")
+    node_id = Param(5, doc="CANopen node id of the drive", min=1, max=127)
+    mode = Param(
+        "stepper", doc="stepper: Profile Position, flexure: CSP", choices=("stepper", "flexure")
+    )
+    travel_um = Param(50.0, doc="+- travel the driver allows", unit="um", gt=0)
+    max_speed_um_s = Param(500.0, doc="set-point rate limit per axis", unit="um/s", gt=0)
+    command_deadline_ms = Param(200.0, doc="hold when no command this long", unit="ms", gt=0)
+    heartbeat_ms = Param(50, doc="heartbeat period both ways", unit="ms", min=10, max=1000)
+    heartbeat_lost_ms = Param(
+        150, doc="silence after which a side is lost", unit="ms", min=20, max=65535
+    )
+    simulate_drive = Param(False, doc="start a simulated drive on the same bus (CI)")
+
+    @classmethod
+    def check_params(cls, values: dict) -> None:
+        if values["simulate_drive"] and values["interface"] != "virtual":
+            raise ParamError("simulate_drive needs interface: virtual")
+        if values["heartbeat_lost_ms"] <= values["heartbeat_ms"]:
+            raise ParamError("heartbeat_lost_ms must be longer than heartbeat_ms")
+
+    def start(self) -> None:
+        self._sim = None
+        if self.simulate_drive:
+            self._sim = SimDrive(
+                self.channel,
+                node_id=self.node_id,
+                model=self.mode,
+                travel_um=self.travel_um,
+                seed=int(self.rng.integers(2**31)),
+            ).start()
+        self.driver = CanopenStage(
+            StageBusConfig(
+                interface=self.interface,
+                channel=self.channel,
+                node_id=self.node_id,
+                mode=self.mode,
+                travel_um=self.travel_um,
+                max_speed_um_s=self.max_speed_um_s,
+                command_deadline_ms=self.command_deadline_ms,
+                heartbeat_ms=self.heartbeat_ms,
+                heartbeat_lost_ms=self.heartbeat_lost_ms,
+            ),
+            on_warning=self.warn,
+        )
+        try:
+            self.driver.open()
+        except StageBusError:
+            if self._sim is not None:
+                self._sim.stop()
+            raise  # its message names the interface and channel; no CAN traceback below
+
+    @on(command)
+    def take(self, cmd: StageCommand) -> None:
+        if not self.driver.command(cmd.x_um, cmd.y_um):
+            self.metric("stage_rejected_nonfinite", self.driver.guard.rejected_nonfinite)
+
+    @every("rate_hz")
+    def publish(self, t_us: int) -> None:
+        s = self.driver.snapshot()
+        status = 0
+        if abs(s.x_um - s.setpoint_x_um) > 0.1 or abs(s.y_um - s.setpoint_y_um) > 0.1:
+            status |= STATUS_MOVING
+        status |= STATUS_LIMIT_X if s.at_limit[0] else 0
+        status |= STATUS_LIMIT_Y if s.at_limit[1] else 0
+        status |= STATUS_HOLD if s.holding else 0
+        if not s.online or s.states != ("OPERATION ENABLED",) * 2:
+            status |= STATUS_FAULT
+        self.state.publish(StageState(t_us=t_us, x_um=s.x_um, y_um=s.y_um, status=status))
+
+    def stop(self) -> None:
+        self.driver.close()
+        if self._sim is not None:
+            self._sim.stop()

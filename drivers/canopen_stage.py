@@ -1,0 +1,243 @@
+"""Two-axis piezo stage driver over CANopen (CiA 402) with python-can and ``canopen``.
+
+    drv = CanopenStage(StageBusConfig(interface="socketcan", channel="can0"))
+    drv.open()                      # NMT, heartbeat, PDO mapping by SDO, enable
+    drv.command(3.0, -1.5)          # absolute targets in um
+    snap = drv.snapshot()           # actual position (TPDO), power state, flags
+    drv.close()
+
+A cycle thread sends one RPDO per axis (controlword + target, integer nm) every
+``cycle_ms`` and watches the drive's heartbeat. Safety lives here, whatever upstream
+sends (stage_safety.SetpointGuard): travel and rate clamps, NaN/inf rejected, hold after
+the command deadline. A lost drive heartbeat sends a quick stop; when the drive is back
+it is re-configured, its actual position re-read and held, then re-enabled: no jump.
+The bus, the object dictionary and the timing are in docs/stage-can.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import canopen
+import numpy as np
+
+from . import cia402 as c
+from . import drive_setup
+from .stage_safety import SetpointGuard
+
+
+class StageBusError(RuntimeError):
+    """The CAN bus could not be opened, or the drive did not answer."""
+
+
+@dataclasses.dataclass
+class StageBusConfig:
+    interface: str = "virtual"  # python-can interface: socketcan on a Jetson
+    channel: str = "can0"
+    bitrate: int | None = None  # socketcan takes it from `ip link`; others may need it
+    node_id: int = 5  # the drive
+    master_id: int = 1  # our own heartbeat is sent as node master_id
+    mode: str = "flexure"  # flexure: CSP, stepper: Profile Position
+    travel_um: float = 50.0  # +- from the centre
+    max_speed_um_s: float = 500.0  # per axis
+    command_deadline_ms: float = 200.0
+    heartbeat_ms: int = 50  # producer period, both ways
+    heartbeat_lost_ms: int = 150  # silence after which either side counts the other lost
+    cycle_ms: float = 5.0  # RPDO period
+    tpdo_ms: int = 5  # drive's TPDO event timer
+    sdo_timeout_s: float = 0.3
+    enable_timeout_s: float = 2.0
+
+
+@dataclasses.dataclass
+class StageSnapshot:
+    x_um: float  # actual, from the newest TPDO
+    y_um: float
+    setpoint_x_um: float
+    setpoint_y_um: float
+    states: tuple[str, str]  # CiA 402 power state per axis
+    online: bool  # drive heartbeat fresh and drive enabled by us
+    holding: bool  # no fresh command: set-point frozen
+    at_limit: tuple[bool, bool]
+
+
+class CanopenStage:
+    """The driver; thread-safe ``command`` and ``snapshot``."""
+
+    def __init__(self, cfg: StageBusConfig, on_warning=None) -> None:
+        if cfg.mode not in ("stepper", "flexure"):
+            raise ValueError(f"mode must be stepper or flexure, got {cfg.mode!r}")
+        self.cfg = cfg
+        self._warn = on_warning or (lambda message: None)
+        self.guard = SetpointGuard(
+            cfg.travel_um,
+            cfg.max_speed_um_s,
+            cfg.command_deadline_ms,
+            max_step_s=2 * cfg.cycle_ms / 1000.0,
+        )
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._actual_um = np.zeros(2)
+        self._status = [0, 0]
+        self._drive_seen_s = 0.0
+        self._booted = False  # a boot-up message: the drive lost its configuration
+        self.online = False
+        self.quick_stops = 0
+        self.reconnects = 0
+        self._pp_edge = False
+        self._latched_nm: list[int] | None = None
+        self.network: canopen.Network | None = None
+        self._thread: threading.Thread | None = None
+
+    # ---- public -------------------------------------------------------------------------
+    def open(self) -> None:
+        cfg = self.cfg
+        kwargs = {} if cfg.bitrate is None else {"bitrate": cfg.bitrate}
+        self.network = canopen.Network()
+        self.network.NOTIFIER_CYCLE = 0.05  # receive poll: bounds how long close() waits
+        try:
+            self.network.connect(interface=cfg.interface, channel=cfg.channel, **kwargs)
+        except Exception as exc:  # python-can raises many types (OSError, CanError, ...)
+            self.network = None
+            raise StageBusError(
+                f"cannot open CAN bus interface={cfg.interface!r} channel={cfg.channel!r}: {exc}"
+            ) from None
+        self.node = self.network.add_node(cfg.node_id, c.eds_path())
+        self.node.sdo.RESPONSE_TIMEOUT = cfg.sdo_timeout_s
+        self.node.nmt.add_heartbeat_callback(self._on_heartbeat)
+        for n in (1, 2):
+            self.node.tpdo.map[n].add_callback(self._on_tpdo)
+        self._heartbeat = self.network.send_periodic(
+            0x700 + cfg.master_id, [0x05], cfg.heartbeat_ms / 1000.0
+        )
+        try:
+            self._bring_up()
+        except Exception as exc:
+            self.close()
+            raise StageBusError(
+                f"no working drive at node {cfg.node_id} on interface={cfg.interface!r} "
+                f"channel={cfg.channel!r}: {type(exc).__name__}: {exc}"
+            ) from None
+        self._drive_seen_s = time.monotonic()
+        self.online = True
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="canopen-stage", daemon=True)
+        self._thread.start()
+
+    def command(self, x_um: float, y_um: float) -> bool:
+        """An absolute target (um); False when rejected as NaN/inf (counted)."""
+        with self._lock:
+            return self.guard.accept(x_um, y_um, time.monotonic())
+
+    def snapshot(self) -> StageSnapshot:
+        with self._lock:
+            sp = self.guard.setpoint_um
+            return StageSnapshot(
+                float(self._actual_um[0]),
+                float(self._actual_um[1]),
+                float(sp[0]),
+                float(sp[1]),
+                (c.state_of(self._status[0]), c.state_of(self._status[1])),
+                self.online,
+                self.guard.holding,
+                tuple(bool(abs(v) >= self.cfg.travel_um - 1e-6) for v in sp),
+            )
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        if self.network is None:
+            return
+        try:
+            if self.online:  # leave the axes powered but not moving
+                self._send(c.CW_SWITCH_ON)
+            self.node.nmt.state = "PRE-OPERATIONAL"
+        except Exception:  # closing a bus that already failed must not raise
+            pass
+        self._heartbeat.stop()
+        self.network.disconnect()
+        self.network = None
+
+    # ---- bring-up -----------------------------------------------------------------------
+    def _bring_up(self) -> None:
+        node, cfg = self.node, self.cfg
+        self._booted = False
+        node.nmt.state = "PRE-OPERATIONAL"
+        drive_setup.configure(node, cfg)
+        actual = drive_setup.read_actual_um(node)
+        with self._lock:
+            self._actual_um = np.array(actual)
+            self.guard.reset(np.array(actual), time.monotonic())
+        # target = actual before enabling: CSP follows 0x607A from the first cycle
+        drive_setup.write_targets_nm(node, [c.um_to_nm(v) for v in actual])
+        self._latched_nm = [c.um_to_nm(v) for v in actual]
+        node.nmt.state = "OPERATIONAL"
+        drive_setup.enable(node, cfg.enable_timeout_s)
+
+    # ---- cycle --------------------------------------------------------------------------
+    def _run(self) -> None:
+        period_s = self.cfg.cycle_ms / 1000.0
+        lost_s = self.cfg.heartbeat_lost_ms / 1000.0
+        retry_s = 0.0
+        while not self._stop.wait(period_s):
+            now = time.monotonic()
+            fresh = now - self._drive_seen_s <= lost_s
+            if self.online and (not fresh or self._booted):
+                self.online = False
+                self.quick_stops += 1
+                self._warn(
+                    "drive heartbeat lost: quick stop"
+                    if not fresh
+                    else "drive rebooted: quick stop until re-enabled"
+                )
+                with self._lock:
+                    held = [c.um_to_nm(v) for v in self.guard.setpoint_um]
+                self._send(c.CW_QUICK_STOP, held)
+            elif self.online:
+                with self._lock:
+                    setpoint = self.guard.step(now)
+                self._send(c.CW_ENABLE_OPERATION, [c.um_to_nm(v) for v in setpoint])
+            elif fresh and now >= retry_s:
+                try:
+                    self._bring_up()
+                except Exception as exc:  # the drive is back but not ready: try again
+                    self._warn(f"re-enable failed: {type(exc).__name__}: {exc}")
+                    retry_s = now + 0.2
+                    continue
+                self.online = True
+                self.reconnects += 1
+                self._warn("drive back: position re-read, re-enabled at the actual position")
+
+    def _send(self, cw: int, targets_nm: list[int] | None = None) -> None:
+        if targets_nm is None:
+            targets_nm = self._latched_nm or [0, 0]
+        if self.cfg.mode == "stepper" and cw == c.CW_ENABLE_OPERATION:
+            # Profile Position: a new target is taken on a rising edge of bit 4; alternate
+            # edge and rest frames so every change gets its own edge (bit 6 stays 0)
+            cw |= c.CW_CHANGE_IMMEDIATELY
+            if not self._pp_edge and targets_nm != self._latched_nm:
+                cw |= c.CW_NEW_SETPOINT
+                self._latched_nm = list(targets_nm)
+                self._pp_edge = True
+            else:
+                self._pp_edge = False
+        for axis in (0, 1):
+            pdo = self.node.rpdo.map[axis + 1]
+            pdo.map[0].raw = cw
+            pdo.map[1].raw = targets_nm[axis]
+            pdo.transmit()
+
+    def _on_heartbeat(self, state: int) -> None:
+        if state == 0:  # boot-up: configuration and position are gone
+            self._booted = True
+        self._drive_seen_s = time.monotonic()
+
+    def _on_tpdo(self, pdo) -> None:
+        axis = 0 if pdo.cob_id == self.node.tpdo.map[1].cob_id else 1
+        with self._lock:
+            self._status[axis] = pdo.map[0].raw
+            self._actual_um[axis] = pdo.map[1].raw / 1000.0
