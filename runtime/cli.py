@@ -16,7 +16,12 @@ from pathlib import Path
 from .loader import GraphError, load_graph
 from .yamlsrc import parse_scalar
 
-BENCHES = {"runtime": "ultrafine.tools.bench_runtime", "sim": "ultrafine.tools.bench_sim"}
+BENCHES = {
+    "runtime": "ultrafine.tools.bench_runtime",
+    "sim": "ultrafine.tools.bench_sim",
+    "pipeline": "ultrafine.tools.bench_pipeline",
+    "open-loop": "ultrafine.tools.open_loop_results",
+}
 
 
 def _version() -> str:

@@ -7,6 +7,8 @@ import dataclasses
 
 import numpy as np
 
+MAX_HYPOTHESES = 600  # with at most 60 x 60 stars: ~2 M distances, ~20 MB per window
+
 
 @dataclasses.dataclass
 class Match:
@@ -34,8 +36,8 @@ def best_translation(
     Hypotheses are the displacements of every (detection, map star) pair within
     ``gate_px`` of the prediction ``t_pred``; each is scored by the events of the
     detections that map stars then land on, within ``inlier_px`` (ties: the smaller summed
-    distance). The
-    winner's inliers, paired one to one, give the event-weighted mean displacement.
+    distance); at most ``MAX_HYPOTHESES``, those of the brightest detections. The winner's
+    inliers, paired one to one, give the event-weighted mean displacement.
     """
     if det.shape[0] == 0 or stars.shape[0] == 0:
         return None
@@ -45,6 +47,10 @@ def best_translation(
     hyp = disp[near]  # (H, 2)
     if hyp.shape[0] == 0:
         return None
+    if hyp.shape[0] > MAX_HYPOTHESES:  # bound the work: the brightest detections' pairs
+        k_of = np.broadcast_to(np.arange(det.shape[0])[:, None], near.shape)[near]
+        keep = np.argsort(-weight[k_of], kind="stable")[:MAX_HYPOTHESES]
+        hyp = hyp[np.sort(keep)]
     # for each hypothesis, each map star's distance to its nearest detection
     pred = stars[None, :, :] + hyp[:, None, :]  # (H, P, 2)
     dx = pred[:, :, None, 0] - det[None, None, :, 0]

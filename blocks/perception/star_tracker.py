@@ -49,6 +49,9 @@ class StarTracker(Block):
         unit="s",
         min=0,
     )
+    max_stars = Param(
+        60, doc="most detections used, and most stars in the map (the brightest)", min=3, max=500
+    )
     width_px = Param(1280, doc="sensor width, for dropping stars that left", unit="px", min=1)
     height_px = Param(720, doc="sensor height", unit="px", min=1)
 
@@ -67,6 +70,9 @@ class StarTracker(Block):
     @on(stars)
     def track(self, s: StarList) -> None:
         self.windows += 1
+        if len(s) > self.max_stars:  # the brightest: a smeared or flashing window makes many
+            keep = np.sort(np.argsort(-s.weight, kind="stable")[: self.max_stars])
+            s = _subset(s, keep)
         det = np.column_stack([s.x_px, s.y_px]) if len(s) else np.zeros((0, 2))
         if self.state == "acquiring":
             self._acquire(s, det)
@@ -161,6 +167,7 @@ class StarTracker(Block):
                 gap = (det[untracked, None, :] - self.t_est) - self.map[None, :, :]
                 far = (gap**2).sum(axis=2).min(axis=1) > (3 * self.inlier_px) ** 2
                 new = det[untracked[far]] - self.t_est
+                new = new[: max(self.max_stars - int(keep.sum()), 0)]  # the map stays bounded
                 self.map = np.vstack([self.map[keep], new])
                 self.misses = np.concatenate([self.misses[keep], np.zeros(len(new), np.int64)])
                 return
@@ -205,3 +212,19 @@ class StarTracker(Block):
 
     def stop(self) -> None:
         self.metric(f"{self.name}_reacquisitions", self.reacquired)
+
+
+def _subset(s: StarList, keep: np.ndarray) -> StarList:
+    return StarList(
+        t_us=s.t_us,
+        t_start_us=s.t_start_us,
+        t_end_us=s.t_end_us,
+        x_px=s.x_px[keep],
+        y_px=s.y_px[keep],
+        weight=s.weight[keep],
+        n_pixels=s.n_pixels[keep],
+        sigma_major_px=s.sigma_major_px[keep],
+        sigma_minor_px=s.sigma_minor_px[keep],
+        t_mean_us=s.t_mean_us[keep],
+        rejected=s.rejected,
+    )
