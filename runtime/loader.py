@@ -427,6 +427,13 @@ def load_graph(
             f"clock: virtual runs in one process, but blocks are placed in "
             f"{', '.join(sorted(processes))}: use clock: realtime for several processes",
         )
+    timed = [b.name for b in blocks.values() if b.cls.TIMERS]
+    if clock == "virtual" and duration is None and timed:
+        ld.error(
+            doc.line("duration_s") if "duration_s" in doc else 1,
+            f"blocks {', '.join(timed)} run timers, so a virtual-time run would never end: "
+            "give duration_s (or --duration)",
+        )
     if ld.problems:
         raise GraphError(ld.problems)
     name = top["name"] or path.stem

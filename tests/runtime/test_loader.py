@@ -141,6 +141,7 @@ def test_unknown_block_in_param_override(tmp_path):
 
 def test_algebraic_loop_names_the_blocks(tmp_path):
     text = """\
+    duration_s: 1.0
     blocks:
       - {name: ref, type: StepSource}
       - {name: err, type: Difference}
@@ -154,7 +155,7 @@ def test_algebraic_loop_names_the_blocks(tmp_path):
     """
     (msg,) = problems(tmp_path, text)
     assert "algebraic loop through blocks act -> err -> ctl -> act" in msg
-    assert msg.split(":")[1] == "3"
+    assert msg.split(":")[1] == "4"
     # a delay or a hold on any edge of the cycle makes it legal
     for fix in ("delay_ms: 1.0", "hold: true"):
         path = tmp_path / "ok.yaml"
@@ -213,3 +214,10 @@ def test_user_block_by_module_path(tmp_path):
     text = GOOD.replace("type: Gain", "type: 'no_such_module:Thing'")
     (msg,) = problems(tmp_path, text)
     assert "unknown block type 'no_such_module:Thing': No module named 'no_such_module'" in msg
+
+
+def test_virtual_time_with_timers_needs_a_duration(tmp_path):
+    (msg,) = problems(tmp_path, GOOD.replace("duration_s: 1.0\n", ""))
+    assert "blocks src run timers, so a virtual-time run would never end" in msg
+    path = tmp_path / "g.yaml"
+    assert load_graph(path, duration_s=2.0).duration_s == 2.0
