@@ -55,3 +55,30 @@ def test_closed_loop_holds_the_image_and_reports(repo, tmp_path):
     # the circle's x is 180 (cos(wt) - 1) arcsec: -60 arcsec, -14 px, at 6 s; the sensor
     # follows the image, so the stage is near -14 x 4.86 um
     assert -80 < float(rows[-1]["stage_x_um"]) < -55
+
+
+def test_the_can_graph_gives_the_metrics_of_the_direct_graph(repo, tmp_path):
+    metrics = {}
+    for graph in ("sim-closed-loop.yaml", "sim-closed-loop-can.yaml"):
+        out = tmp_path / graph
+        result = subprocess.run(
+            CLI
+            + [
+                "run",
+                str(repo / "graphs" / graph),
+                "--set",
+                "duration_s=5",
+                "--out",
+                str(out),
+                "--quiet",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert result.returncode == 0, result.stderr
+        metrics[graph] = json.loads((out / "metrics.json").read_text())
+    direct, can = metrics["sim-closed-loop.yaml"], metrics["sim-closed-loop-can.yaml"]
+    for key in ("sigma_x_arcsec", "sigma_y_arcsec", "rms_radial_arcsec"):
+        assert can[key] < 10.0 and 0.33 < can[key] / direct[key] < 3.0, key
+    assert can["saturated_fraction"] == 0.0

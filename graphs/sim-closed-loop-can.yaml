@@ -1,0 +1,40 @@
+# sim-closed-loop.yaml with the stage behind the CANopen driver: the PID's targets go over a
+# python-can bus (virtual interface) to a simulated CiA 402 drive backed by the same stage
+# models, as they would to the real drive on can0. Real time: the drive runs on the wall clock.
+name: sim-closed-loop-can
+clock: realtime
+seed: "${seed}"
+duration_s: "${duration_s}"
+vars:
+  trajectory: {default: circle, choices: [linear, square, circle, none], doc: "paper Table 3"}
+  noise: {default: 1.0e-8, min: 0, doc: "paper noise level (0, 1e-9 .. 1e-7)"}
+  duration_s: {default: 10.0, min: 0, doc: "graph time to simulate"}
+  seed: {default: 1, doc: "random seed"}
+  ra_deg: {default: 30.0, doc: "boresight right ascension (deg)"}
+  dec_deg: {default: 30.0, doc: "boresight declination (deg)"}
+  stage: {default: stepper, choices: [stepper, flexure], doc: "stage model"}
+  loop_hz: {default: 10.0, min: 1, max: 2000, doc: "control loop rate (the paper: 10 Hz)"}
+blocks:
+  - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
+  - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
+  - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}"}}
+  - {name: hot_pixels, type: HotPixelFilter}
+  - {name: median, type: MedianFilter}
+  - {name: detector, type: StarDetector}
+  - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: kalman, type: TranslationKalmanFilter}
+  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 100.0}}
+  - {name: stage, type: CanStage, params: {mode: "${stage}", simulate_drive: true, travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 1000.0}}
+  - {name: evaluation, type: ClosedLoopEvaluation}
+connections:
+  - {from: pointing.drift, to: camera.drift}
+  - {from: camera.events, to: batcher.packets}
+  - {from: batcher.frame, to: hot_pixels.frame}
+  - {from: hot_pixels.out, to: median.frame}
+  - {from: median.out, to: detector.frame}
+  - {from: detector.stars, to: tracker.stars}
+  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
+  - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
+  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}
+  - {from: camera.truth, to: evaluation.truth}
