@@ -67,7 +67,10 @@ class PointingPid(Block):
         y = np.array([s.x_px, s.y_px])
         t_us = s.t_us
         dt = 0.0 if self.last_t_us is None else max((t_us - self.last_t_us) / 1e6, 0.0)
-        y_ahead = y + np.array([s.vx_px_s, s.vy_px_s]) * self.lead_ms / 1000
+        # aim where the image will be when the stage gets there: from the estimate's time
+        # (its events' mean, tens of ms ago) to now, plus the actuation lead
+        ahead_s = (self.clock.now_us() - t_us) / 1e6 + self.lead_ms / 1000
+        y_ahead = y + np.array([s.vx_px_s, s.vy_px_s]) * ahead_s
         e = np.array([self.setpoint_x_px, self.setpoint_y_px]) - y_ahead
         if self.last_y is not None and dt > 0:
             a = dt / (self.derivative_tau_ms / 1000 + dt)
