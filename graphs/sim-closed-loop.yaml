@@ -15,10 +15,11 @@ vars:
   dec_deg: {default: 30.0, doc: "boresight declination (deg)"}
   stage: {default: stepper, choices: [stepper, flexure], doc: "stage model"}
   loop_hz: {default: 10.0, min: 1, max: 2000, doc: "control loop rate (the paper: 10 Hz)"}
+  window_ms: {default: 0.0, min: 0, doc: "events per estimate: the last window_ms (0: one loop period; longer: a sliding window, for fast loops)"}
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
-  - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}"}}
+  - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}
   - {name: hot_pixels, type: HotPixelFilter}
   - {name: median, type: MedianFilter}
   - {name: detector, type: StarDetector}

@@ -8,7 +8,7 @@ from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
 from ultrafine.blocks.messages.perception import EventBatch, EventFrame
 from ultrafine.blocks.perception.frames import frame_of
 from ultrafine.runtime.block import Block, Input, Output, on
-from ultrafine.runtime.params import Param
+from ultrafine.runtime.params import Param, ParamError
 
 
 class Batcher(Block):
@@ -24,22 +24,34 @@ class Batcher(Block):
     frame = Output(EventFrame, doc="the event frame of each window (built only if wired)")
     window_ms = Param(
         10.0,
-        doc="window length (the paper: 100 ms at 10 Hz, 10 ms at 100 Hz)",
+        doc="window length (the paper: 100 ms at 10 Hz, 10 ms at 100 Hz); 0: 1 / window_hz",
         unit="ms",
-        min=0.1,
+        min=0,
         max=10_000,
     )
     window_hz = Param(
-        0.0, doc="if > 0: windows per second (overrides window_ms)", unit="Hz", min=0, max=10_000
+        0.0,
+        doc="if > 0: a window ends this many times a second; windows longer than the "
+        "period overlap (a sliding window: estimates at a high rate from enough events)",
+        unit="Hz",
+        min=0,
+        max=10_000,
     )
     window_events = Param(0, doc="if > 0: windows of this many events instead of fixed time", min=0)
 
+    @classmethod
+    def check_params(cls, v: dict) -> None:
+        if v["window_ms"] == 0 and v["window_hz"] == 0 and v["window_events"] == 0:
+            raise ParamError("give window_ms, window_hz or window_events")
+
     def start(self) -> None:
         self._pending: list[np.ndarray] = []
-        self._win_start = 0
         self._size = (1280, 720)
-        ms = 1000.0 / self.window_hz if self.window_hz > 0 else self.window_ms
-        self.window_us = int(round(ms * 1000))
+        hop_ms = 1000.0 / self.window_hz if self.window_hz > 0 else self.window_ms
+        self.hop_us = int(round(hop_ms * 1000))
+        self.window_us = int(round((self.window_ms or hop_ms) * 1000))
+        self._next_end = self.hop_us  # end of the next window to emit
+        self._win_start = 0  # events before this are late (their windows are out)
         self.late = self.duplicates = self.windows = 0
 
     @on(packets)
@@ -55,19 +67,17 @@ class Batcher(Block):
         if self.window_events > 0:
             self._emit_counted(pkt)
         else:
-            while pkt.t_end_us >= self._win_start + self.window_us:
-                self._emit_window(self._win_start, self._win_start + self.window_us, pkt.t_us)
+            while pkt.t_end_us >= self._next_end:
+                self._emit_window(pkt.t_us)
 
-    def _take_before(self, t_end: int) -> np.ndarray:
+    def _emit_window(self, t_us: int) -> None:
+        t1 = self._next_end
+        t0 = max(t1 - self.window_us, 0)
         ev = np.concatenate(self._pending) if self._pending else np.zeros(0, EVENT_DTYPE)
-        inside = ev["t"] < t_end
-        rest = ev[~inside]
-        self._pending = [rest] if rest.size else []
-        return ev[inside]
-
-    def _emit_window(self, t0: int, t1: int, t_us: int) -> None:
-        self._publish(self._take_before(t1), t0, t1, max(t_us, t1))
-        self._win_start = t1
+        self._publish(ev[(ev["t"] >= t0) & (ev["t"] < t1)], t0, t1, max(t_us, t1), self._win_start)
+        self._win_start, self._next_end = t1, t1 + self.hop_us
+        keep = ev[ev["t"] >= self._next_end - self.window_us]  # what later windows still need
+        self._pending = [keep] if keep.size else []
 
     def _emit_counted(self, pkt: EventPacket) -> None:
         ev = np.concatenate(self._pending) if self._pending else np.zeros(0, EVENT_DTYPE)
@@ -79,14 +89,15 @@ class Batcher(Block):
             self._win_start = t1
         self._pending = [ev] if ev.size else []
 
-    def _publish(self, ev: np.ndarray, t0: int, t1: int, t_us: int) -> None:
+    def _publish(self, ev: np.ndarray, t0: int, t1: int, t_us: int, new_from: int = 0) -> None:
         if ev.size > 1:
             order = np.argsort(ev["t"], kind="stable")
             ev = ev[order]
             # duplicates share a time: look for them only when some times repeat
             dup = _duplicates(ev) if np.any(ev["t"][1:] == ev["t"][:-1]) else None
             if dup is not None and dup.any():
-                self.duplicates += int(dup.sum())
+                # overlapping windows see an event more than once: count it where it is new
+                self.duplicates += int((dup & (ev["t"] >= new_from)).sum())
                 ev = ev[~dup]
         self.windows += 1
         w, h = self._size

@@ -63,3 +63,15 @@ def test_frame_counts_polarity_and_mean_time():
     i = list(zip(f.x, f.y, strict=True)).index((3, 2))
     assert f.count[i] == 3 and f.on_count[i] == 2 and f.t_mean_us[i] == 3_000
     assert f.to_dense()[2, 3] == 1 and f.to_dense().sum() == 2
+
+
+def test_sliding_windows_overlap_and_count_each_duplicate_once():
+    h = BlockHarness(Batcher, {"window_ms": 20.0, "window_hz": 200.0})  # 20 ms every 5 ms
+    ts = [1_000, 6_000, 6_000, 11_000, 16_000, 21_000]
+    h.feed("packets", packet(events([1, 2, 2, 3, 4, 5], [0] * 6, ts), 0, 25_000))
+    h.stop()
+    b = h.outputs["events"]
+    assert [(w.t_start_us, w.t_end_us) for w in b] == [
+        (0, 5_000), (0, 10_000), (0, 15_000), (0, 20_000), (5_000, 25_000)]
+    assert [len(w.events) for w in b] == [1, 2, 3, 4, 4]
+    assert h.metrics["block_duplicate_events"] == 1
