@@ -20,14 +20,14 @@ The schema (see docs/graphs.md)::
 
 from __future__ import annotations
 
-import dataclasses
-import difflib
-import re
 from pathlib import Path
 from typing import Any
 
 from . import registry
 from .graph import DEFAULT_PROCESS, BlockSpec, EdgeSpec, Graph, ProcessSpec
+from .graph_edges import load_edges, resolve_port
+from .graph_problems import GraphError, Problem, suggest
+from .graph_vars import load_vars, substitute
 from .graphcheck import algebraic_loops
 from .params import ParamError
 from .yamlsrc import LineDict, LineList, YamlError, load
@@ -46,34 +46,6 @@ TOP_KEYS = (
     "description",
 )
 BLOCK_KEYS = ("name", "type", "params", "process", "doc")
-EDGE_KEYS = ("from", "to", "policy", "capacity", "max_age_ms", "delay_ms", "hold")
-VAR_KEYS = ("default", "doc", "choices", "min", "max", "unit")
-_REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
-
-
-@dataclasses.dataclass
-class Problem:
-    """One validation error, located in the graph file."""
-
-    path: str
-    line: int
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.path}:{self.line}: {self.message}"
-
-
-class GraphError(Exception):
-    """All the problems found in a graph; ``str()`` lists them one per line."""
-
-    def __init__(self, problems: list[Problem]) -> None:
-        self.problems = sorted(problems, key=lambda p: p.line)
-        super().__init__("\n".join(map(str, self.problems)))
-
-
-def _suggest(name: str, options: Any) -> str:
-    close = difflib.get_close_matches(str(name), [str(o) for o in options], n=1, cutoff=0.5)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 class _Loader:
@@ -89,79 +61,7 @@ class _Loader:
     def check_keys(self, node: LineDict, allowed: tuple, what: str) -> None:
         for key in node:
             if key not in allowed:
-                self.error(node.line(key), f"unknown key {key!r} in {what}{_suggest(key, allowed)}")
-
-    # ---- vars -------------------------------------------------------------------------
-    def load_vars(self, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
-        values: dict[str, Any] = {}
-        if node is None:
-            node = LineDict()
-        if not isinstance(node, dict):
-            self.error(getattr(node, "start_line", 1), "vars must be a mapping of name: default")
-            return values
-        for name, spec in node.items():
-            if isinstance(spec, dict):
-                self.check_keys(spec, VAR_KEYS, f"var {name!r}")
-                default = spec.get("default")
-            else:
-                spec, default = {}, spec
-            value = default
-            if name in overrides:
-                value = self.coerce_var(name, default, overrides[name], node.line(name))
-            if value is not None and "choices" in spec and value not in spec["choices"]:
-                self.error(
-                    node.line(name),
-                    f"var {name!r} = {value!r} is not one of "
-                    f"{', '.join(map(str, spec['choices']))}{_suggest(value, spec['choices'])}",
-                )
-            for bound, bad in (("min", lambda v, b: v < b), ("max", lambda v, b: v > b)):
-                if bound in spec and isinstance(value, (int, float)) and bad(value, spec[bound]):
-                    self.error(
-                        node.line(name),
-                        f"var {name!r} = {value} is out of range ({bound} {spec[bound]})",
-                    )
-            values[name] = value
-        for name in overrides:
-            if name not in values:
-                self.error(
-                    getattr(node, "start_line", 1) or 1,
-                    f"--set {name}: the graph has no var {name!r}{_suggest(name, values)}",
-                )
-        return values
-
-    def coerce_var(self, name: str, default: Any, value: Any, line: int) -> Any:
-        if default is None or isinstance(value, type(default)):
-            return value
-        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-            return float(value)
-        self.error(
-            line,
-            f"--set {name}={value!r}: var {name!r} is a {type(default).__name__} "
-            f"(default {default!r}), got {type(value).__name__}",
-        )
-        return default
-
-    def substitute(self, value: Any, values: dict[str, Any], line: int) -> Any:
-        """Replace ${name} references; a whole-string reference keeps the var's type."""
-        if isinstance(value, str):
-            whole = _REF.fullmatch(value)
-            if whole:
-                return self.lookup(whole.group(1), values, line)
-            return _REF.sub(lambda m: str(self.lookup(m.group(1), values, line)), value)
-        if isinstance(value, dict):
-            return {
-                k: self.substitute(v, values, getattr(value, "line", lambda _: line)(k))
-                for k, v in value.items()
-            }
-        if isinstance(value, list):
-            return [self.substitute(v, values, line) for v in value]
-        return value
-
-    def lookup(self, name: str, values: dict[str, Any], line: int) -> Any:
-        if name not in values:
-            self.error(line, f"unknown var ${{{name}}}{_suggest(name, values)}")
-            return None
-        return values[name]
+                self.error(node.line(key), f"unknown key {key!r} in {what}{suggest(key, allowed)}")
 
     # ---- blocks -----------------------------------------------------------------------
     def load_blocks(
@@ -203,7 +103,7 @@ class _Loader:
                 self.error(item.line("params"), f"block {name!r}: params must be a mapping")
                 raw = LineDict()
             params_line = item.line("params")
-            params = self.substitute(dict(raw), values, params_line)
+            params = substitute(self, dict(raw), values, params_line)
             params.update(param_overrides.pop(name, {}))
             resolved = self.check_params(name, cls, params, raw, params_line)
             process = item.get("process", DEFAULT_PROCESS)
@@ -215,8 +115,7 @@ class _Loader:
             for param in extra:
                 self.error(
                     1,
-                    f"--set {name}.{param}: the graph has no block {name!r}"
-                    f"{_suggest(name, blocks)}",
+                    f"--set {name}.{param}: the graph has no block {name!r}{suggest(name, blocks)}",
                 )
         return blocks
 
@@ -229,7 +128,7 @@ class _Loader:
                 self.error(
                     where,
                     f"block {block!r} ({cls.__name__}) has no parameter {key!r}"
-                    f"{_suggest(key, cls.PARAMS)}",
+                    f"{suggest(key, cls.PARAMS)}",
                 )
                 continue
             try:
@@ -248,105 +147,6 @@ class _Loader:
             except ParamError as exc:
                 self.error(line, f"block {block!r}: {exc}")
         return values
-
-    # ---- connections ------------------------------------------------------------------
-    def load_edges(self, node: Any, blocks: dict[str, BlockSpec]) -> list[EdgeSpec]:
-        edges: list[EdgeSpec] = []
-        if node is None:
-            return edges
-        if not isinstance(node, list):
-            self.error(getattr(node, "start_line", 1), "connections must be a list")
-            return edges
-        for i, item in enumerate(node):
-            line = node.line(i)
-            if not isinstance(item, dict) or "from" not in item or "to" not in item:
-                self.error(line, "each connection needs from: block.port and to: block.port")
-                continue
-            self.check_keys(item, EDGE_KEYS, "a connection")
-            src = self.port(item["from"], blocks, "OUTPUTS", item.line("from"))
-            targets = item["to"] if isinstance(item["to"], list) else [item["to"]]
-            policy = self.policy(item)
-            for target in targets:
-                dst = self.port(target, blocks, "INPUTS", item.line("to"))
-                if dst is not None:
-                    self.wired_inputs.add(dst)  # even if the edge is bad: no second error
-                if src is None or dst is None or policy is None:
-                    continue
-                out_t = blocks[src[0]].cls.OUTPUTS[src[1]].type
-                in_t = blocks[dst[0]].cls.INPUTS[dst[1]].type
-                if not issubclass(out_t, in_t):
-                    self.error(
-                        line,
-                        f"type mismatch: {src[0]}.{src[1]} carries {out_t.__name__} "
-                        f"but {dst[0]}.{dst[1]} expects {in_t.__name__}",
-                    )
-                    continue
-                edges.append(EdgeSpec(src[0], src[1], dst[0], dst[1], line=line, **policy))
-        return edges
-
-    def port(self, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int):
-        if not isinstance(ref, str) or ref.count(".") != 1:
-            self.error(line, f"expected block.port, got {ref!r}")
-            return None
-        block, port = ref.split(".")
-        if block in self.broken:
-            return None
-        if block not in blocks:
-            self.error(line, f"unknown block {block!r} in {ref!r}{_suggest(block, blocks)}")
-            return None
-        ports = getattr(blocks[block].cls, kind)
-        if port not in ports:
-            what = "output" if kind == "OUTPUTS" else "input"
-            self.error(
-                line,
-                f"block {block!r} ({blocks[block].type}) has no {what} {port!r}"
-                f"{_suggest(port, ports)}; its {what}s: {', '.join(ports) or 'none'}",
-            )
-            return None
-        return block, port
-
-    def policy(self, item: LineDict) -> dict[str, Any] | None:
-        out: dict[str, Any] = {}
-        ok = True
-        policy = item.get("policy", "queue")
-        if policy not in ("queue", "latest"):
-            self.error(item.line("policy"), f"policy must be queue or latest, got {policy!r}")
-            ok = False
-        out["policy"] = policy
-        for key, kind in (
-            ("capacity", int),
-            ("max_age_ms", float),
-            ("delay_ms", float),
-            ("hold", bool),
-        ):
-            if key not in item:
-                continue
-            value = item[key]
-            good = (
-                isinstance(value, bool)
-                if kind is bool
-                else (
-                    isinstance(value, (int, float))
-                    and not isinstance(value, bool)
-                    and (kind is float or isinstance(value, int))
-                )
-            )
-            if not good or (kind is not bool and value < 0) or (key == "capacity" and value < 1):
-                self.error(
-                    item.line(key),
-                    f"{key} must be a {'positive ' if kind is not bool else ''}"
-                    f"{kind.__name__}, got {value!r}",
-                )
-                ok = False
-                continue
-            out[key] = kind(value)
-        if "max_age_ms" in out and policy != "latest":
-            self.error(item.line("max_age_ms"), "max_age_ms applies to policy: latest only")
-            ok = False
-        if "capacity" in out and policy != "queue":
-            self.error(item.line("capacity"), "capacity applies to policy: queue only")
-            ok = False
-        return out if ok else None
 
 
 def load_graph(
@@ -388,13 +188,13 @@ def load_graph(
         if "." in key:
             block, _, param = key.partition(".")
             param_overrides.setdefault(block, {})[param] = value
-    values = ld.load_vars(doc.get("vars"), var_overrides)
+    values = load_vars(ld, doc.get("vars"), var_overrides)
     top = {
-        k: ld.substitute(doc.get(k), values, doc.line(k))
+        k: substitute(ld, doc.get(k), values, doc.line(k))
         for k in ("clock", "seed", "duration_s", "name", "namespace")
     }
     blocks = ld.load_blocks(doc.get("blocks", LineList()), values, param_overrides)
-    edges = ld.load_edges(doc.get("connections"), blocks)
+    edges = load_edges(ld, doc.get("connections"), blocks)
 
     clock = top["clock"] or "virtual"
     if clock not in ("virtual", "realtime"):
@@ -473,7 +273,7 @@ def _load_processes(ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec]) ->
         return processes
     for name, spec in node.items():
         if name not in processes:
-            ld.error(node.line(name), f"process {name!r} has no blocks{_suggest(name, used)}")
+            ld.error(node.line(name), f"process {name!r} has no blocks{suggest(name, used)}")
             continue
         if not isinstance(spec, dict):
             ld.error(node.line(name), f"process {name!r}: expected listen/connect lists")
@@ -500,7 +300,7 @@ def _load_expose(
         if ref == "all":
             out += [(b.name, p) for b in blocks.values() for p in b.cls.OUTPUTS]
             continue
-        found = ld.port(ref, blocks, "OUTPUTS", line)
+        found = resolve_port(ld, ref, blocks, "OUTPUTS", line)
         if found is not None:
             out.append(found)
     return list(dict.fromkeys(out))

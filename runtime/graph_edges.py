@@ -1,0 +1,113 @@
+"""Graph connections: ``from``/``to`` ports, their types, and each edge's delivery policy."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .graph import BlockSpec, EdgeSpec
+from .graph_problems import suggest
+from .yamlsrc import LineDict
+
+EDGE_KEYS = ("from", "to", "policy", "capacity", "max_age_ms", "delay_ms", "hold")
+
+
+# ---- connections ------------------------------------------------------------------
+def load_edges(ld, node: Any, blocks: dict[str, BlockSpec]) -> list[EdgeSpec]:
+    edges: list[EdgeSpec] = []
+    if node is None:
+        return edges
+    if not isinstance(node, list):
+        ld.error(getattr(node, "start_line", 1), "connections must be a list")
+        return edges
+    for i, item in enumerate(node):
+        line = node.line(i)
+        if not isinstance(item, dict) or "from" not in item or "to" not in item:
+            ld.error(line, "each connection needs from: block.port and to: block.port")
+            continue
+        ld.check_keys(item, EDGE_KEYS, "a connection")
+        src = resolve_port(ld, item["from"], blocks, "OUTPUTS", item.line("from"))
+        targets = item["to"] if isinstance(item["to"], list) else [item["to"]]
+        policy = edge_policy(ld, item)
+        for target in targets:
+            dst = resolve_port(ld, target, blocks, "INPUTS", item.line("to"))
+            if dst is not None:
+                ld.wired_inputs.add(dst)  # even if the edge is bad: no second error
+            if src is None or dst is None or policy is None:
+                continue
+            out_t = blocks[src[0]].cls.OUTPUTS[src[1]].type
+            in_t = blocks[dst[0]].cls.INPUTS[dst[1]].type
+            if not issubclass(out_t, in_t):
+                ld.error(
+                    line,
+                    f"type mismatch: {src[0]}.{src[1]} carries {out_t.__name__} "
+                    f"but {dst[0]}.{dst[1]} expects {in_t.__name__}",
+                )
+                continue
+            edges.append(EdgeSpec(src[0], src[1], dst[0], dst[1], line=line, **policy))
+    return edges
+
+
+def resolve_port(ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int):
+    if not isinstance(ref, str) or ref.count(".") != 1:
+        ld.error(line, f"expected block.port, got {ref!r}")
+        return None
+    block, port = ref.split(".")
+    if block in ld.broken:
+        return None
+    if block not in blocks:
+        ld.error(line, f"unknown block {block!r} in {ref!r}{suggest(block, blocks)}")
+        return None
+    ports = getattr(blocks[block].cls, kind)
+    if port not in ports:
+        what = "output" if kind == "OUTPUTS" else "input"
+        ld.error(
+            line,
+            f"block {block!r} ({blocks[block].type}) has no {what} {port!r}"
+            f"{suggest(port, ports)}; its {what}s: {', '.join(ports) or 'none'}",
+        )
+        return None
+    return block, port
+
+
+def edge_policy(ld, item: LineDict) -> dict[str, Any] | None:
+    out: dict[str, Any] = {}
+    ok = True
+    policy = item.get("policy", "queue")
+    if policy not in ("queue", "latest"):
+        ld.error(item.line("policy"), f"policy must be queue or latest, got {policy!r}")
+        ok = False
+    out["policy"] = policy
+    for key, kind in (
+        ("capacity", int),
+        ("max_age_ms", float),
+        ("delay_ms", float),
+        ("hold", bool),
+    ):
+        if key not in item:
+            continue
+        value = item[key]
+        good = (
+            isinstance(value, bool)
+            if kind is bool
+            else (
+                isinstance(value, (int, float))
+                and not isinstance(value, bool)
+                and (kind is float or isinstance(value, int))
+            )
+        )
+        if not good or (kind is not bool and value < 0) or (key == "capacity" and value < 1):
+            ld.error(
+                item.line(key),
+                f"{key} must be a {'positive ' if kind is not bool else ''}"
+                f"{kind.__name__}, got {value!r}",
+            )
+            ok = False
+            continue
+        out[key] = kind(value)
+    if "max_age_ms" in out and policy != "latest":
+        ld.error(item.line("max_age_ms"), "max_age_ms applies to policy: latest only")
+        ok = False
+    if "capacity" in out and policy != "queue":
+        ld.error(item.line("capacity"), "capacity applies to policy: queue only")
+        ok = False
+    return out if ok else None

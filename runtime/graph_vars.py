@@ -1,0 +1,88 @@
+"""Graph vars: defaults, ``--set`` overrides with their types and ranges, ``${name}``."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from .graph_problems import suggest
+from .yamlsrc import LineDict
+
+VAR_KEYS = ("default", "doc", "choices", "min", "max", "unit")
+_REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
+
+
+# vars -------------------------------------------------------------------------
+def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
+    values: dict[str, Any] = {}
+    if node is None:
+        node = LineDict()
+    if not isinstance(node, dict):
+        ld.error(getattr(node, "start_line", 1), "vars must be a mapping of name: default")
+        return values
+    for name, spec in node.items():
+        if isinstance(spec, dict):
+            ld.check_keys(spec, VAR_KEYS, f"var {name!r}")
+            default = spec.get("default")
+        else:
+            spec, default = {}, spec
+        value = default
+        if name in overrides:
+            value = coerce_var(ld, name, default, overrides[name], node.line(name))
+        if value is not None and "choices" in spec and value not in spec["choices"]:
+            ld.error(
+                node.line(name),
+                f"var {name!r} = {value!r} is not one of "
+                f"{', '.join(map(str, spec['choices']))}{suggest(value, spec['choices'])}",
+            )
+        for bound, bad in (("min", lambda v, b: v < b), ("max", lambda v, b: v > b)):
+            if bound in spec and isinstance(value, (int, float)) and bad(value, spec[bound]):
+                ld.error(
+                    node.line(name),
+                    f"var {name!r} = {value} is out of range ({bound} {spec[bound]})",
+                )
+        values[name] = value
+    for name in overrides:
+        if name not in values:
+            ld.error(
+                getattr(node, "start_line", 1) or 1,
+                f"--set {name}: the graph has no var {name!r}{suggest(name, values)}",
+            )
+    return values
+
+
+def coerce_var(ld, name: str, default: Any, value: Any, line: int) -> Any:
+    if default is None or isinstance(value, type(default)):
+        return value
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    ld.error(
+        line,
+        f"--set {name}={value!r}: var {name!r} is a {type(default).__name__} "
+        f"(default {default!r}), got {type(value).__name__}",
+    )
+    return default
+
+
+def substitute(ld, value: Any, values: dict[str, Any], line: int) -> Any:
+    """Replace ${name} references; a whole-string reference keeps the var's type."""
+    if isinstance(value, str):
+        whole = _REF.fullmatch(value)
+        if whole:
+            return lookup(ld, whole.group(1), values, line)
+        return _REF.sub(lambda m: str(lookup(ld, m.group(1), values, line)), value)
+    if isinstance(value, dict):
+        return {
+            k: substitute(ld, v, values, getattr(value, "line", lambda _: line)(k))
+            for k, v in value.items()
+        }
+    if isinstance(value, list):
+        return [substitute(ld, v, values, line) for v in value]
+    return value
+
+
+def lookup(ld, name: str, values: dict[str, Any], line: int) -> Any:
+    if name not in values:
+        ld.error(line, f"unknown var ${{{name}}}{suggest(name, values)}")
+        return None
+    return values[name]

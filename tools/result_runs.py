@@ -1,0 +1,183 @@
+"""Running the open-loop result tasks, each in a fresh spawned process with time/memory caps.
+
+:func:`make_tasks` lists one task per (mode, trajectory, noise, seed); :func:`run_tasks`
+runs them ``jobs`` at a time, each in its own process (:func:`run_one` there, in a
+temporary run folder), killing a run past its wall-time limit and capping its address
+space, so that one broken or runaway run gives a failed result and the others go on.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+import multiprocessing.connection as mp_connection
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from ultrafine.tools.result_cells import EXAMPLE, GRAPHS, MODES, SEED0
+
+DEFAULT_TIMEOUT_S = 240.0  # wall time per run before it is killed (cells take seconds)
+
+
+def run_one(task: dict[str, Any]) -> dict[str, Any]:
+    """Run one (mode, trajectory, noise, seed) in this process, in a temporary run folder;
+    return its metrics (and the trajectory rows if ``task['keep_trajectory']``)."""
+    from ultrafine.runtime.loader import GraphError, load_graph
+    from ultrafine.runtime.runner import run_graph
+
+    out = _failed(task, "")
+    out["problems"] = []
+    sets = {"trajectory": task["trajectory"], "noise": float(task["noise"])}
+    sets["duration_s"] = float(task["duration_s"])
+    wall0 = time.perf_counter()
+    try:
+        graph = load_graph(Path(task["graph"]), sets, seed=task["seed"])
+        with tempfile.TemporaryDirectory(prefix="ultrafine-open-loop-") as tmp:
+            outcome = run_graph(graph, Path(tmp) / "run", quiet=True)
+            run_dir = outcome.out_dir
+            out["status"] = outcome.run["status"]
+            out["problems"] = list(outcome.run["problems"])
+            out["metrics"] = json.loads((run_dir / "metrics.json").read_text())
+            traj = run_dir / "trajectory.csv"
+            if task.get("keep_trajectory") and traj.exists():
+                with open(traj, newline="", encoding="utf-8") as f:
+                    out["trajectory_rows"] = [
+                        {k: float(v) for k, v in row.items()} for row in csv.DictReader(f)
+                    ]
+    except GraphError as exc:
+        out["problems"] = [str(p) for p in exc.problems]
+    except Exception as exc:  # a broken block must not stop the other cells
+        out["problems"] = [f"{type(exc).__name__}: {exc}"]
+    out["wall_s"] = time.perf_counter() - wall0
+    return out
+
+
+def make_tasks(
+    modes: Iterable[str],
+    trajectories: Iterable[str],
+    noises: Iterable[float],
+    seeds: int,
+    duration_s: float | None,
+) -> list[dict[str, Any]]:
+    """One task per (mode, trajectory, noise, seed); the example cell keeps its trajectory."""
+    tasks = []
+    for mode in modes:
+        m = MODES[mode]
+        for trajectory in trajectories:
+            for noise in noises:
+                for seed in range(SEED0, SEED0 + seeds):
+                    tasks.append(
+                        {
+                            "mode": mode,
+                            "graph": str(GRAPHS / m.graph),
+                            "trajectory": trajectory,
+                            "noise": float(noise),
+                            "seed": seed,
+                            "duration_s": duration_s or m.default_duration_s,
+                            "keep_trajectory": (mode, trajectory, noise) == EXAMPLE
+                            and seed == SEED0,
+                        }
+                    )
+    return tasks
+
+
+def default_memory_limit_gb(jobs: int) -> float:
+    """Address-space cap per run: 70 % of the machine's memory shared by the jobs, <= 8 GB."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
+    except (ValueError, OSError, AttributeError):
+        return 8.0
+    return max(1.0, min(8.0, 0.7 * total / max(1, jobs)))
+
+
+def run_tasks(
+    tasks: list[dict[str, Any]],
+    jobs: int,
+    log=None,
+    *,
+    timeout_s: float | None = None,
+    memory_gb: float | None = None,
+) -> list[dict[str, Any]]:
+    """Run every task in a fresh spawned process, ``jobs`` at a time; results in task order.
+
+    A run that goes past ``timeout_s`` of wall time is killed, one that needs more than
+    ``memory_gb`` of address space fails inside (MemoryError), one that dies without an
+    answer gives a failed result: either way the other runs go on."""
+    log = log if log is not None else (lambda line: print(line, file=sys.stderr, flush=True))
+    ctx = multiprocessing.get_context("spawn")
+    results: list[dict[str, Any] | None] = [None] * len(tasks)
+    pending = list(enumerate(tasks))
+    running: dict[Any, tuple[int, Any, float]] = {}  # receiving end -> (index, process, t0)
+    limit = int(memory_gb * 2**30) if memory_gb else None
+
+    def finish(i: int, res: dict[str, Any]) -> None:
+        results[i] = res
+        rmse = res["metrics"].get("rmse_arcsec") if res["status"] == "ok" else None
+        log(
+            f"[{sum(r is not None for r in results)}/{len(tasks)}] {res['mode']} "
+            f"{res['trajectory']} noise {res['noise']:g} seed {res['seed']}: {res['status']}, "
+            f"rmse {'-' if rmse is None else f'{rmse:.3g}'} arcsec ({res['wall_s']:.1f} s)"
+            + (f": {'; '.join(res['problems'])[:200]}" if res["status"] != "ok" else "")
+        )
+
+    try:
+        while pending or running:
+            while pending and len(running) < max(1, jobs):
+                i, task = pending.pop(0)
+                receiver, sender = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_child, args=(task, sender, limit), daemon=True)
+                proc.start()
+                sender.close()  # the child holds its end: EOF here when it is gone
+                running[receiver] = (i, proc, time.perf_counter())
+            for receiver in mp_connection.wait(list(running), timeout=0.5):
+                i, proc, t0 = running.pop(receiver)
+                try:
+                    res = receiver.recv()
+                except EOFError:
+                    res = _failed(
+                        tasks[i],
+                        f"the run's process died without a result (exit code {proc.exitcode}"
+                        + (", killed: out of memory?" if proc.exitcode == -9 else "")
+                        + ")",
+                    )
+                    res["wall_s"] = time.perf_counter() - t0
+                receiver.close()
+                proc.join()
+                finish(i, res)
+            now = time.perf_counter()
+            for receiver, (i, proc, t0) in list(running.items()):
+                if timeout_s is not None and now - t0 > timeout_s:
+                    proc.kill()
+                    proc.join()
+                    receiver.close()
+                    del running[receiver]
+                    res = _failed(tasks[i], f"timed out: killed after {timeout_s:g} s")
+                    res["wall_s"] = now - t0
+                    finish(i, res)
+    finally:
+        for receiver, (_, proc, _) in running.items():  # on an interrupt: stop them all
+            proc.kill()
+            proc.join()
+            receiver.close()
+    return [r for r in results if r is not None]
+
+
+def _failed(task: dict[str, Any], problem: str) -> dict[str, Any]:
+    out = {k: task[k] for k in ("mode", "trajectory", "noise", "seed", "duration_s")}
+    out.update(status="failed", problems=[problem], metrics={}, wall_s=0.0, trajectory_rows=None)
+    return out
+
+
+def _child(task: dict[str, Any], sender, memory_limit: int | None = None) -> None:
+    if memory_limit:
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
+    sender.send(run_one(task))
+    sender.close()
