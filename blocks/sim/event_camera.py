@@ -79,9 +79,9 @@ class EventCameraSim(Block):
     hot_rate_hz = Param(100.0, doc="events per hot pixel", unit="Hz", min=0)
     # timing
     packet_hz = Param(
-        50.0,
-        doc="event packets per second (closed loops set it to their "
-        "rate; events carry their own us times whatever the packet)",
+        25.0,
+        doc="event packets per second: fewer, longer packets simulate faster; closed loops "
+        "set their own rate; events carry their own us times whatever the packet",
         unit="Hz",
         gt=0,
         max=100_000,

@@ -36,8 +36,8 @@ def test_sim_events_reports_its_metrics(tmp_path, repo):
     assert result.returncode == 0, result.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["stars_in_view"] >= 3
-    # windows of 20 ms end at each tick: [0, 20 ms) .. [1.96 s, 1.98 s) are simulated
-    assert m["events"] == pytest.approx(m["event_rate_hz"] * 1.98, rel=1e-9)
+    # windows of 40 ms (25 Hz packets) end at each tick: [0, 40 ms) .. [1.92 s, 1.96 s)
+    assert m["events"] == pytest.approx(m["event_rate_hz"] * 1.96, rel=1e-9)
     # noise: 921,600 px x (0.03 + 0.05) Hz + 10 hot pixels x 100 Hz
     assert m["noise_event_rate_hz"] == pytest.approx(921_600 * 0.08 + 1000, rel=0.02)
     assert m["event_rate_hz"] > m["noise_event_rate_hz"]
