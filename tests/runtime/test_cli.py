@@ -106,3 +106,45 @@ def test_default_out_dir_is_under_runs(tmp_path, repo):
     (folder,) = (tmp_path / "runs").iterdir()
     assert folder.name.startswith("demo-feedback-") and folder.name.endswith("Z")
     assert (folder / "run.json").exists() and (folder / "metrics.json").exists()
+
+
+def test_progress_line_on_a_terminal_and_not_when_quiet(repo, tmp_path):
+    import os
+    import pty
+
+    def terminal_output(*extra: str) -> str:
+        master, slave = pty.openpty()
+        proc = subprocess.Popen(
+            CLI
+            + [
+                "run",
+                str(repo / "graphs/demo-feedback.yaml"),
+                "--set",
+                "duration_s=60",
+                "--out",
+                str(tmp_path / "r"),
+                *extra,
+            ],
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+        )
+        os.close(slave)
+        chunks = []
+        while True:
+            try:
+                data = os.read(master, 4096)
+            except OSError:
+                break
+            if not data:
+                break
+            chunks.append(data)
+        proc.wait(timeout=60)
+        os.close(master)
+        return b"".join(chunks).decode(errors="replace")
+
+    shown = terminal_output()
+    assert "graph time" in shown and "realtime" in shown and "msg/s" in shown
+    assert "median ms" in shown  # the summary table
+    quiet = terminal_output("--quiet")
+    assert "graph time" not in quiet and "median ms" not in quiet
