@@ -24,7 +24,7 @@ blocks:
   - {name: detector, type: StarDetector}
   - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0}}
-  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 50.0}}
+  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0}}
   - {name: stage, type: CanStage, params: {mode: "${stage}", simulate_drive: true, travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 1000.0}}
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:

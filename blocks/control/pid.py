@@ -45,6 +45,13 @@ class PointingPid(Block):
         unit="ms",
         min=0,
     )
+    velocity_feedforward = Param(
+        1.0,
+        doc="fraction of the filter's image velocity sent as the target's velocity (0: "
+        "step targets)",
+        min=0,
+        max=2,
+    )
     setpoint_x_px = Param(0.0, doc="wanted image position (the map origin: 0)", unit="px")
     setpoint_y_px = Param(0.0, doc="wanted image position", unit="px")
     travel_um = Param(500.0, doc="output limit (+-)", unit="um", gt=0)
@@ -87,12 +94,17 @@ class PointingPid(Block):
         self.last_y, self.last_t_us = y, t_us
         self.seq += 1
         self.commands += 1
+        # the stage follows the image's drift between loop updates (a ramp, not steps)
+        v_um_s = np.array([s.vx_px_s, s.vy_px_s]) * self.pitch_um * self.velocity_feedforward
+        v_um_s = np.clip(v_um_s, -self.slew_um_s, self.slew_um_s)
         self.command.publish(
             StageCommand(
                 t_us=self.clock.now_us(),
                 x_um=float(limited[0]),
                 y_um=float(limited[1]),
                 seq=self.seq,
+                vx_um_s=float(v_um_s[0]),
+                vy_um_s=float(v_um_s[1]),
             )
         )
 

@@ -21,8 +21,17 @@ class StageState(Message):
 @message
 class StageCommand(Message):
     """An absolute stage target in um along the sensor axes (never a relative move: a
-    repeated command must not double the motion). ``seq`` increases by one per command."""
+    repeated command must not double the motion). ``seq`` increases by one per command.
+
+    ``vx_um_s``/``vy_um_s`` is the target's velocity: between commands the target moves on
+    as x + vx (t - t_us), so a stage follows a ramp smoothly instead of in steps; a stage
+    or drive that cannot do this holds x, y (still absolute, still safe to repeat).
+    """
+
+    VERSION = 2
 
     x_um: float = 0.0
     y_um: float = 0.0
     seq: int = 0
+    vx_um_s: float = 0.0
+    vy_um_s: float = 0.0

@@ -19,9 +19,10 @@ from ultrafine.runtime.params import Param
 class SimulatedStage(Block):
     """The paper's stepping piezo stage, or a flexure stage, moving the sensor package.
 
-    A command takes effect ``latency_ms`` after it arrives; the stage then moves as its
-    model allows, and its actual position is published at ``rate_hz`` (the simulator reads
-    it, so the image moves when the stage does). Non-finite targets are ignored.
+    A command takes effect ``latency_ms`` after it arrives (its target then moves on at the
+    command's velocity); the stage moves as its model allows, and its actual position is
+    published at ``rate_hz`` (the simulator reads it, so the image moves when the stage
+    does). Non-finite targets are ignored.
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -61,22 +62,31 @@ class SimulatedStage(Block):
                 ),
                 self.rng,
             )
-        self._pending: deque[tuple[int, float, float]] = deque()
+        self._pending: deque[tuple[int, float, float, float, float]] = deque()
+        self._ramp: tuple[int, float, float, float, float] | None = None
         self._last_us = 0
 
     @on(command)
     def take(self, cmd: StageCommand) -> None:
         if math.isfinite(cmd.x_um) and math.isfinite(cmd.y_um):
             due = self.clock.now_us() + int(round(self.latency_ms * 1000))
-            self._pending.append((due, cmd.x_um, cmd.y_um))
+            v = (
+                (cmd.vx_um_s, cmd.vy_um_s)
+                if math.isfinite(cmd.vx_um_s + cmd.vy_um_s)
+                else (0.0, 0.0)
+            )
+            self._pending.append((due, cmd.x_um, cmd.y_um, *v))
 
     @every("rate_hz")
     def step(self, t_us: int) -> None:
         self.stage.advance((t_us - self._last_us) / 1e6)  # up to now, on the old target
         self._last_us = t_us
         while self._pending and self._pending[0][0] <= t_us:
-            _, x, y = self._pending.popleft()
-            self.stage.set_target(x, y)
+            self._ramp = self._pending.popleft()
+        if self._ramp is not None:  # the target moves on at the commanded velocity
+            due, x, y, vx, vy = self._ramp
+            age_s = (t_us - due) / 1e6
+            self.stage.set_target(x + vx * age_s, y + vy * age_s)
         x, y = self.stage.pos
         self.state.publish(
             StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=self.stage.status)

@@ -51,3 +51,10 @@ def test_velocity_feed_forward_and_holding_on_invalid_estimates():
     assert h.outputs["command"][-1].x_um == pytest.approx(1.0 * 4.86)  # 10 px/s x 0.1 s
     h.feed("estimate", est(200_000, 0.0, 0.0, valid=False))
     assert len(h.outputs["command"]) == 1  # silence: no new command, the target holds
+
+
+def test_the_target_moves_with_the_image_between_updates():
+    h = BlockHarness(PointingPid, {"kp": 1.0})
+    h.feed("estimate", est(100_000, 0.0, 0.0, vx=2.0, vy=-1.0))
+    cmd = h.outputs["command"][-1]
+    assert cmd.vx_um_s == pytest.approx(2.0 * 4.86) and cmd.vy_um_s == pytest.approx(-4.86)

@@ -79,3 +79,11 @@ def test_block_applies_commands_after_the_latency_and_ignores_nan():
     states = {m.t_us: m for m in h.outputs["state"]}
     assert states[2_000].x_um == 0.0 and states[3_000].x_um > 0.0  # moves from 2 ms on
     assert states[19_000].x_um == pytest.approx(8.0 * 0.99, abs=0.05)
+
+
+def test_a_command_with_velocity_is_followed_as_a_ramp():
+    h = BlockHarness(SimulatedStage, {"model": "flexure", "latency_ms": 0.0})
+    h.feed("command", StageCommand(t_us=0, x_um=1.0, y_um=0.0, seq=1, vx_um_s=100.0))
+    h.run_timers(until_us=200_000)
+    last = h.outputs["state"][-1]
+    assert last.x_um == pytest.approx(1.0 + 100.0 * 0.199, abs=0.5)  # still moving on
