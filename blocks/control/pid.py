@@ -8,6 +8,7 @@ import numpy as np
 
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand, StageState
+from ultrafine.blocks.messages.stage_history import position_at
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param
 
@@ -83,7 +84,7 @@ class PointingPid(Block):
             a = dt / (self.derivative_tau_ms / 1000 + dt)
             self.d_filtered += a * (-(y - self.last_y) / dt - self.d_filtered)
         u = self.kp * e + self.ki_hz * self.integral + self.kd_s * self.d_filtered
-        base = self._stage_at(t_us) if self.stage.history else self.target
+        base = position_at(self.stage.history, t_us, self.target)
         wanted = base - u * self.pitch_um
         limited = self._limit(wanted, dt)
         if np.allclose(limited, wanted):
@@ -107,14 +108,6 @@ class PointingPid(Block):
                 vy_um_s=float(v_um_s[1]),
             )
         )
-
-    def _stage_at(self, t_us: int) -> np.ndarray:
-        best = None
-        for st in self.stage.history:
-            if st.t_us > t_us:
-                break
-            best = st
-        return self.target if best is None else np.array([best.x_um, best.y_um])
 
     def _limit(self, wanted: np.ndarray, dt: float) -> np.ndarray:
         step = self.slew_um_s * dt if dt > 0 else math.inf

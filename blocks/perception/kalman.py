@@ -7,6 +7,7 @@ from filterpy.kalman import KalmanFilter as FilterPyKF
 
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
 from ultrafine.blocks.messages.stage import StageCommand, StageState
+from ultrafine.blocks.messages.stage_history import position_at
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param
 
@@ -68,7 +69,7 @@ class TranslationKalmanFilter(Block):
 
     def _reset(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
         if self.stage.history:
-            self._stage_applied = self._stage_at(m.t_us)
+            self._stage_applied = position_at(self.stage.history, m.t_us, np.zeros(2))
         self.kf.x = np.array([z[0], z[1], 0.0, 0.0])
         self.kf.P = np.diag([r[0, 0], r[1, 1], 100.0, 100.0])
         self.t_us, self.origin = m.t_us, m.origin_t_us
@@ -80,7 +81,7 @@ class TranslationKalmanFilter(Block):
         position when wired (a slow or saturated stage lags its commands), else from the
         targets commanded."""
         if self.stage.history:
-            now = self._stage_at(t_us)
+            now = position_at(self.stage.history, t_us, np.zeros(2))
             u = -(now - self._stage_applied) / self.pitch_um  # stage +d moves the image -d
             self._stage_applied = now
             return u
@@ -91,15 +92,6 @@ class TranslationKalmanFilter(Block):
         u = -(target - self._cmd_applied) / self.pitch_um  # stage +d moves the image -d
         self._cmd_applied = target
         return u
-
-    def _stage_at(self, t_us: int) -> np.ndarray:
-        """The last reported stage position at or before ``t_us`` (um)."""
-        best = None
-        for st in self.stage.history:
-            if st.t_us > t_us:
-                break
-            best = st
-        return np.zeros(2) if best is None else np.array([best.x_um, best.y_um])
 
     @on(measurement)
     def update(self, m: TranslationEstimate) -> None:
