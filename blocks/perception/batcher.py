@@ -45,7 +45,7 @@ class Batcher(Block):
             raise ParamError("give window_ms, window_hz or window_events")
 
     def start(self) -> None:
-        self._pending: list[np.ndarray] = []
+        self._buf = np.zeros(0, EVENT_DTYPE)  # sorted, deduplicated, not yet fully used
         self._size = (1280, 720)
         hop_ms = 1000.0 / self.window_hz if self.window_hz > 0 else self.window_ms
         self.hop_us = int(round(hop_ms * 1000))
@@ -63,42 +63,47 @@ class Batcher(Block):
             if late.any():
                 self.late += int(late.sum())
                 ev = ev[~late]
-            self._pending.append(ev)
+            self._add(ev)
         if self.window_events > 0:
             self._emit_counted(pkt)
         else:
             while pkt.t_end_us >= self._next_end:
                 self._emit_window(pkt.t_us)
 
+    def _add(self, ev: np.ndarray) -> None:
+        """Keep the buffer sorted by time and free of duplicates, once per event (windows
+        then only slice it, however much they overlap)."""
+        buf = self._buf
+        if buf.size and ev.size and ev["t"][0] < buf["t"][-1]:
+            ev = np.concatenate([buf, ev])  # out of order across packets: merge
+            buf = buf[:0]
+        if ev.size > 1 and np.any(ev["t"][1:] < ev["t"][:-1]):
+            ev = ev[np.argsort(ev["t"], kind="stable")]
+        dup = _duplicates(ev)
+        if dup is not None:
+            self.duplicates += int(dup.sum())
+            ev = ev[~dup]
+        self._buf = np.concatenate([buf, ev]) if buf.size else ev
+
     def _emit_window(self, t_us: int) -> None:
         t1 = self._next_end
         t0 = max(t1 - self.window_us, 0)
-        ev = np.concatenate(self._pending) if self._pending else np.zeros(0, EVENT_DTYPE)
-        self._publish(ev[(ev["t"] >= t0) & (ev["t"] < t1)], t0, t1, max(t_us, t1), self._win_start)
+        t = self._buf["t"]
+        lo, hi = np.searchsorted(t, [t0, t1])
+        self._publish(self._buf[lo:hi], t0, t1, max(t_us, t1))
         self._win_start, self._next_end = t1, t1 + self.hop_us
-        keep = ev[ev["t"] >= self._next_end - self.window_us]  # what later windows still need
-        self._pending = [keep] if keep.size else []
+        # drop what no later window needs
+        self._buf = self._buf[np.searchsorted(t, self._next_end - self.window_us) :]
 
     def _emit_counted(self, pkt: EventPacket) -> None:
-        ev = np.concatenate(self._pending) if self._pending else np.zeros(0, EVENT_DTYPE)
         n = self.window_events
-        while ev.size >= n:
-            chunk, ev = ev[:n], ev[n:]
+        while self._buf.size >= n:
+            chunk, self._buf = self._buf[:n], self._buf[n:]
             t1 = int(chunk["t"][-1]) + 1
             self._publish(chunk, max(self._win_start, int(chunk["t"][0])), t1, pkt.t_us)
             self._win_start = t1
-        self._pending = [ev] if ev.size else []
 
-    def _publish(self, ev: np.ndarray, t0: int, t1: int, t_us: int, new_from: int = 0) -> None:
-        if ev.size > 1:
-            order = np.argsort(ev["t"], kind="stable")
-            ev = ev[order]
-            # duplicates share a time: look for them only when some times repeat
-            dup = _duplicates(ev) if np.any(ev["t"][1:] == ev["t"][:-1]) else None
-            if dup is not None and dup.any():
-                # overlapping windows see an event more than once: count it where it is new
-                self.duplicates += int((dup & (ev["t"] >= new_from)).sum())
-                ev = ev[~dup]
+    def _publish(self, ev: np.ndarray, t0: int, t1: int, t_us: int) -> None:
         self.windows += 1
         w, h = self._size
         if self.events.connected:
@@ -113,17 +118,27 @@ class Batcher(Block):
         self.metric(f"{self.name}_duplicate_events", self.duplicates)
 
 
-def _duplicates(ev: np.ndarray) -> np.ndarray:
-    """Mask of events equal in x, y, p and t to an earlier one (ev sorted by t)."""
-    order = np.lexsort((ev["p"], ev["x"], ev["y"], ev["t"]))
-    s = ev[order]
-    same = np.zeros(ev.size, dtype=bool)
-    same[1:] = (
-        (s["t"][1:] == s["t"][:-1])
-        & (s["x"][1:] == s["x"][:-1])
-        & (s["y"][1:] == s["y"][:-1])
-        & (s["p"][1:] == s["p"][:-1])
+def _duplicates(ev: np.ndarray) -> np.ndarray | None:
+    """Mask of events equal in x, y, p and t to an earlier one (``ev`` sorted by time), or
+    None when there are none. Only events sharing a time with a neighbour are compared."""
+    if ev.size < 2:
+        return None
+    t = ev["t"]
+    same = np.flatnonzero(t[1:] == t[:-1])
+    if same.size == 0:
+        return None
+    cand = np.union1d(same, same + 1)
+    c = ev[cand]
+    key = (
+        ((c["t"] - t[0]).astype(np.int64) << 34)
+        | (c["y"].astype(np.int64) << 17)
+        | (c["x"].astype(np.int64) << 1)
+        | c["p"].astype(np.int64)
     )
+    _, first = np.unique(key, return_index=True)
+    if first.size == cand.size:
+        return None
     dup = np.zeros(ev.size, dtype=bool)
-    dup[order] = same
+    dup[cand] = True
+    dup[cand[first]] = False
     return dup
