@@ -20,7 +20,9 @@ BENCHES = {
     "runtime": "ultrafine.tools.bench_runtime",
     "sim": "ultrafine.tools.bench_sim",
     "pipeline": "ultrafine.tools.bench_pipeline",
+    "loop": "ultrafine.tools.bench_loop",
     "open-loop": "ultrafine.tools.open_loop_results",
+    "closed-loop": "ultrafine.tools.closed_loop_results",
 }
 
 

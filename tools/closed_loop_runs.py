@@ -1,0 +1,197 @@
+"""Running the closed-loop result tasks, each in a fresh spawned process with time/memory caps.
+
+The same scheme as :mod:`ultrafine.tools.result_runs` (whose run function is the open
+loop's): :func:`make_tasks` lists one task per (mode, trajectory, noise, seed);
+:func:`run_tasks` runs them ``jobs`` at a time, each in its own process
+(:func:`run_one`, in a temporary run folder), killing a run past its wall-time limit and
+capping its address space, so that one broken run gives a failed result and the others go on.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+import multiprocessing.connection as mp_connection
+import sys
+import tempfile
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from ultrafine.tools.closed_loop_cells import EXAMPLE, GRAPH, GRAPHS, MODES, SEED0
+from ultrafine.tools.result_runs import DEFAULT_TIMEOUT_S, default_memory_limit_gb
+
+__all__ = ["DEFAULT_TIMEOUT_S", "default_memory_limit_gb", "make_tasks", "run_one", "run_tasks"]
+
+RESIDUAL_COLUMNS = ("t_us", "err_x_arcsec", "err_y_arcsec")
+
+
+def run_one(task: dict[str, Any]) -> dict[str, Any]:
+    """Run one (mode, trajectory, noise, seed) in this process, in a temporary run folder;
+    return its metrics, the evaluation's settle_s, and (if ``task['keep_residual']``) the
+    residual rows (t_us, err_x_arcsec, err_y_arcsec)."""
+    from ultrafine.runtime.loader import GraphError, load_graph
+    from ultrafine.runtime.runner import run_graph
+
+    out = _failed(task, "")
+    out["problems"] = []
+    sets = dict(MODES[task["mode"]].sets)
+    sets.update(
+        trajectory=task["trajectory"],
+        noise=float(task["noise"]),
+        duration_s=float(task["duration_s"]),
+    )
+    wall0 = time.perf_counter()
+    try:
+        graph = load_graph(Path(task["graph"]), sets, seed=task["seed"])
+        evaluation = next(
+            (b for b in graph.blocks.values() if b.type == "ClosedLoopEvaluation"), None
+        )
+        params = evaluation.params if evaluation is not None else {}
+        out["settle_s"] = float(params.get("settle_s", 0.0))
+        out["settle_band_arcsec"] = params.get("settle_band_arcsec")
+        with tempfile.TemporaryDirectory(prefix="ultrafine-closed-loop-") as tmp:
+            outcome = run_graph(graph, Path(tmp) / "run", quiet=True)
+            run_dir = outcome.out_dir
+            out["status"] = outcome.run["status"]
+            out["problems"] = list(outcome.run["problems"])
+            out["metrics"] = json.loads((run_dir / "metrics.json").read_text())
+            residual = run_dir / str(params.get("filename", "residual.csv"))
+            if task.get("keep_residual") and residual.exists():
+                with open(residual, newline="", encoding="utf-8") as f:
+                    out["residual_rows"] = [
+                        {k: float(row[k]) for k in RESIDUAL_COLUMNS} for row in csv.DictReader(f)
+                    ]
+    except GraphError as exc:
+        out["problems"] = [str(p) for p in exc.problems]
+    except Exception as exc:  # a broken block must not stop the other cells
+        out["problems"] = [f"{type(exc).__name__}: {exc}"]
+    out["wall_s"] = time.perf_counter() - wall0
+    return out
+
+
+def make_tasks(
+    modes: Iterable[str],
+    trajectories: Iterable[str],
+    noises: Iterable[float],
+    seeds: int,
+    duration_s: float | None,
+) -> list[dict[str, Any]]:
+    """One task per (mode, trajectory, noise, seed); the example cell keeps its residual."""
+    tasks = []
+    for mode in modes:
+        m = MODES[mode]
+        for trajectory in trajectories:
+            for noise in noises:
+                for seed in range(SEED0, SEED0 + seeds):
+                    tasks.append(
+                        {
+                            "mode": mode,
+                            "graph": str(GRAPHS / GRAPH),
+                            "trajectory": trajectory,
+                            "noise": float(noise),
+                            "seed": seed,
+                            "duration_s": duration_s or m.default_duration_s,
+                            "keep_residual": (mode, trajectory, noise) == EXAMPLE and seed == SEED0,
+                        }
+                    )
+    return tasks
+
+
+def _log_line(res: dict[str, Any], done: int, total: int) -> str:
+    m = res["metrics"] if res["status"] == "ok" else {}
+
+    def f(name: str) -> str:
+        return f"{m[name]:.3g}" if name in m else "-"
+
+    line = (
+        f"[{done}/{total}] {res['mode']} {res['trajectory']} noise {res['noise']:g} "
+        f"seed {res['seed']}: {res['status']}, sigma x {f('sigma_x_arcsec')} "
+        f"y {f('sigma_y_arcsec')} arcsec ({res['wall_s']:.1f} s)"
+    )
+    if res["status"] != "ok":
+        line += f": {'; '.join(res['problems'])[:200]}"
+    return line
+
+
+def run_tasks(
+    tasks: list[dict[str, Any]],
+    jobs: int,
+    log=None,
+    *,
+    timeout_s: float | None = None,
+    memory_gb: float | None = None,
+) -> list[dict[str, Any]]:
+    """Run every task in a fresh spawned process, ``jobs`` at a time; results in task order.
+
+    A run past ``timeout_s`` of wall time is killed, one that needs more than ``memory_gb``
+    of address space fails inside (MemoryError), one that dies without an answer gives a
+    failed result: either way the other runs go on."""
+    log = log if log is not None else (lambda line: print(line, file=sys.stderr, flush=True))
+    ctx = multiprocessing.get_context("spawn")
+    results: list[dict[str, Any] | None] = [None] * len(tasks)
+    pending = list(enumerate(tasks))
+    running: dict[Any, tuple[int, Any, float]] = {}  # receiving end -> (index, process, t0)
+    limit = int(memory_gb * 2**30) if memory_gb else None
+
+    def finish(i: int, res: dict[str, Any]) -> None:
+        results[i] = res
+        log(_log_line(res, sum(r is not None for r in results), len(tasks)))
+
+    try:
+        while pending or running:
+            while pending and len(running) < max(1, jobs):
+                i, task = pending.pop(0)
+                receiver, sender = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_child, args=(task, sender, limit), daemon=True)
+                proc.start()
+                sender.close()  # the child holds its end: EOF here when it is gone
+                running[receiver] = (i, proc, time.perf_counter())
+            for receiver in mp_connection.wait(list(running), timeout=0.5):
+                i, proc, t0 = running.pop(receiver)
+                try:
+                    res = receiver.recv()
+                except EOFError:
+                    res = _failed(
+                        tasks[i],
+                        f"the run's process died without a result (exit code {proc.exitcode}"
+                        + (", killed: out of memory?" if proc.exitcode == -9 else "")
+                        + ")",
+                    )
+                    res["wall_s"] = time.perf_counter() - t0
+                receiver.close()
+                proc.join()
+                finish(i, res)
+            now = time.perf_counter()
+            for receiver, (i, proc, t0) in list(running.items()):
+                if timeout_s is not None and now - t0 > timeout_s:
+                    proc.kill()
+                    proc.join()
+                    receiver.close()
+                    del running[receiver]
+                    res = _failed(tasks[i], f"timed out: killed after {timeout_s:g} s")
+                    res["wall_s"] = now - t0
+                    finish(i, res)
+    finally:
+        for receiver, (_, proc, _) in running.items():  # on an interrupt: stop them all
+            proc.kill()
+            proc.join()
+            receiver.close()
+    return [r for r in results if r is not None]
+
+
+def _failed(task: dict[str, Any], problem: str) -> dict[str, Any]:
+    out = {k: task[k] for k in ("mode", "trajectory", "noise", "seed", "duration_s")}
+    out.update(status="failed", problems=[problem], metrics={}, wall_s=0.0, residual_rows=None)
+    return out
+
+
+def _child(task: dict[str, Any], sender, memory_limit: int | None = None) -> None:
+    if memory_limit:
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
+    sender.send(run_one(task))
+    sender.close()
