@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import csv
 import json
-import multiprocessing
-import multiprocessing.connection as mp_connection
-import sys
 import tempfile
 import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from ultrafine.tools import result_runs
 from ultrafine.tools.closed_loop_cells import EXAMPLE, GRAPH, GRAPHS, MODES, SEED0
 from ultrafine.tools.result_runs import DEFAULT_TIMEOUT_S, default_memory_limit_gb
 
@@ -35,7 +33,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     from ultrafine.runtime.loader import GraphError, load_graph
     from ultrafine.runtime.runner import run_graph
 
-    out = _failed(task, "")
+    out = result_runs._failed(task, "residual_rows", "")
     out["problems"] = []
     sets = dict(MODES[task["mode"]].sets)
     sets.update(
@@ -123,75 +121,15 @@ def run_tasks(
     *,
     timeout_s: float | None = None,
     memory_gb: float | None = None,
-) -> list[dict[str, Any]]:
-    """Run every task in a fresh spawned process, ``jobs`` at a time; results in task order.
-
-    A run past ``timeout_s`` of wall time is killed, one that needs more than ``memory_gb``
-    of address space fails inside (MemoryError), one that dies without an answer gives a
-    failed result: either way the other runs go on."""
-    log = log if log is not None else (lambda line: print(line, file=sys.stderr, flush=True))
-    ctx = multiprocessing.get_context("spawn")
-    results: list[dict[str, Any] | None] = [None] * len(tasks)
-    pending = list(enumerate(tasks))
-    running: dict[Any, tuple[int, Any, float]] = {}  # receiving end -> (index, process, t0)
-    limit = int(memory_gb * 2**30) if memory_gb else None
-
-    def finish(i: int, res: dict[str, Any]) -> None:
-        results[i] = res
-        log(_log_line(res, sum(r is not None for r in results), len(tasks)))
-
-    try:
-        while pending or running:
-            while pending and len(running) < max(1, jobs):
-                i, task = pending.pop(0)
-                receiver, sender = ctx.Pipe(duplex=False)
-                proc = ctx.Process(target=_child, args=(task, sender, limit), daemon=True)
-                proc.start()
-                sender.close()  # the child holds its end: EOF here when it is gone
-                running[receiver] = (i, proc, time.perf_counter())
-            for receiver in mp_connection.wait(list(running), timeout=0.5):
-                i, proc, t0 = running.pop(receiver)
-                try:
-                    res = receiver.recv()
-                except EOFError:
-                    res = _failed(
-                        tasks[i],
-                        f"the run's process died without a result (exit code {proc.exitcode}"
-                        + (", killed: out of memory?" if proc.exitcode == -9 else "")
-                        + ")",
-                    )
-                    res["wall_s"] = time.perf_counter() - t0
-                receiver.close()
-                proc.join()
-                finish(i, res)
-            now = time.perf_counter()
-            for receiver, (i, proc, t0) in list(running.items()):
-                if timeout_s is not None and now - t0 > timeout_s:
-                    proc.kill()
-                    proc.join()
-                    receiver.close()
-                    del running[receiver]
-                    res = _failed(tasks[i], f"timed out: killed after {timeout_s:g} s")
-                    res["wall_s"] = now - t0
-                    finish(i, res)
-    finally:
-        for receiver, (_, proc, _) in running.items():  # on an interrupt: stop them all
-            proc.kill()
-            proc.join()
-            receiver.close()
-    return [r for r in results if r is not None]
-
-
-def _failed(task: dict[str, Any], problem: str) -> dict[str, Any]:
-    out = {k: task[k] for k in ("mode", "trajectory", "noise", "seed", "duration_s")}
-    out.update(status="failed", problems=[problem], metrics={}, wall_s=0.0, residual_rows=None)
-    return out
-
-
-def _child(task: dict[str, Any], sender, memory_limit: int | None = None) -> None:
-    if memory_limit:
-        import resource
-
-        resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
-    sender.send(run_one(task))
-    sender.close()
+):
+    """:func:`ultrafine.tools.result_runs.run_tasks` with the closed loop's run function."""
+    return result_runs.run_tasks(
+        tasks,
+        jobs,
+        log,
+        timeout_s=timeout_s,
+        memory_gb=memory_gb,
+        run=run_one,
+        summary=_log_line,
+        no_rows="residual_rows",
+    )

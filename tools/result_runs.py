@@ -16,7 +16,7 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +31,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     from ultrafine.runtime.loader import GraphError, load_graph
     from ultrafine.runtime.runner import run_graph
 
-    out = _failed(task, "")
+    out = _failed(task, "trajectory_rows", "")
     out["problems"] = []
     sets = {"trajectory": task["trajectory"], "noise": float(task["noise"])}
     sets["duration_s"] = float(task["duration_s"])
@@ -103,12 +103,20 @@ def run_tasks(
     *,
     timeout_s: float | None = None,
     memory_gb: float | None = None,
+    run: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
+    summary: Callable[[dict[str, Any], int, int], str] | None = None,
+    no_rows: str = "trajectory_rows",
 ) -> list[dict[str, Any]]:
     """Run every task in a fresh spawned process, ``jobs`` at a time; results in task order.
 
     A run that goes past ``timeout_s`` of wall time is killed, one that needs more than
     ``memory_gb`` of address space fails inside (MemoryError), one that dies without an
-    answer gives a failed result: either way the other runs go on."""
+    answer gives a failed result: either way the other runs go on. ``run`` (a module-level
+    function, so that a spawned process can import it) runs one task: by default the
+    open loop's :func:`run_one`; ``summary`` makes its log line; ``no_rows`` names the
+    result's rows field, empty in a failed result."""
+    run = run or run_one
+    summary = summary or _summary
     log = log if log is not None else (lambda line: print(line, file=sys.stderr, flush=True))
     ctx = multiprocessing.get_context("spawn")
     results: list[dict[str, Any] | None] = [None] * len(tasks)
@@ -118,20 +126,14 @@ def run_tasks(
 
     def finish(i: int, res: dict[str, Any]) -> None:
         results[i] = res
-        rmse = res["metrics"].get("rmse_arcsec") if res["status"] == "ok" else None
-        log(
-            f"[{sum(r is not None for r in results)}/{len(tasks)}] {res['mode']} "
-            f"{res['trajectory']} noise {res['noise']:g} seed {res['seed']}: {res['status']}, "
-            f"rmse {'-' if rmse is None else f'{rmse:.3g}'} arcsec ({res['wall_s']:.1f} s)"
-            + (f": {'; '.join(res['problems'])[:200]}" if res["status"] != "ok" else "")
-        )
+        log(summary(res, sum(r is not None for r in results), len(tasks)))
 
     try:
         while pending or running:
             while pending and len(running) < max(1, jobs):
                 i, task = pending.pop(0)
                 receiver, sender = ctx.Pipe(duplex=False)
-                proc = ctx.Process(target=_child, args=(task, sender, limit), daemon=True)
+                proc = ctx.Process(target=_child, args=(run, task, sender, limit), daemon=True)
                 proc.start()
                 sender.close()  # the child holds its end: EOF here when it is gone
                 running[receiver] = (i, proc, time.perf_counter())
@@ -142,6 +144,7 @@ def run_tasks(
                 except EOFError:
                     res = _failed(
                         tasks[i],
+                        no_rows,
                         f"the run's process died without a result (exit code {proc.exitcode}"
                         + (", killed: out of memory?" if proc.exitcode == -9 else "")
                         + ")",
@@ -157,7 +160,7 @@ def run_tasks(
                     proc.join()
                     receiver.close()
                     del running[receiver]
-                    res = _failed(tasks[i], f"timed out: killed after {timeout_s:g} s")
+                    res = _failed(tasks[i], no_rows, f"timed out: killed after {timeout_s:g} s")
                     res["wall_s"] = now - t0
                     finish(i, res)
     finally:
@@ -168,16 +171,27 @@ def run_tasks(
     return [r for r in results if r is not None]
 
 
-def _failed(task: dict[str, Any], problem: str) -> dict[str, Any]:
+def _summary(res: dict[str, Any], done: int, total: int) -> str:
+    rmse = res["metrics"].get("rmse_arcsec") if res["status"] == "ok" else None
+    return (
+        f"[{done}/{total}] {res['mode']} {res['trajectory']} noise {res['noise']:g} seed "
+        f"{res['seed']}: {res['status']}, rmse {'-' if rmse is None else f'{rmse:.3g}'} arcsec "
+        f"({res['wall_s']:.1f} s)"
+        + (f": {'; '.join(res['problems'])[:200]}" if res["status"] != "ok" else "")
+    )
+
+
+def _failed(task: dict[str, Any], no_rows: str, problem: str) -> dict[str, Any]:
     out = {k: task[k] for k in ("mode", "trajectory", "noise", "seed", "duration_s")}
-    out.update(status="failed", problems=[problem], metrics={}, wall_s=0.0, trajectory_rows=None)
+    out.update(status="failed", problems=[problem], metrics={}, wall_s=0.0)
+    out[no_rows] = None
     return out
 
 
-def _child(task: dict[str, Any], sender, memory_limit: int | None = None) -> None:
+def _child(run, task: dict[str, Any], sender, memory_limit: int | None = None) -> None:
     if memory_limit:
         import resource
 
         resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
-    sender.send(run_one(task))
+    sender.send(run(task))
     sender.close()
