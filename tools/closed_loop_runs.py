@@ -33,7 +33,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     from ultrafine.runtime.loader import GraphError, load_graph
     from ultrafine.runtime.runner import run_graph
 
-    out = result_runs._failed(task, "residual_rows", "")
+    out = result_runs.failed_result(task, "residual_rows", "")
     out["problems"] = []
     sets = dict(MODES[task["mode"]].sets)
     sets.update(

@@ -31,7 +31,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     from ultrafine.runtime.loader import GraphError, load_graph
     from ultrafine.runtime.runner import run_graph
 
-    out = _failed(task, "trajectory_rows", "")
+    out = failed_result(task, "trajectory_rows", "")
     out["problems"] = []
     sets = {"trajectory": task["trajectory"], "noise": float(task["noise"])}
     sets["duration_s"] = float(task["duration_s"])
@@ -142,7 +142,7 @@ def run_tasks(
                 try:
                     res = receiver.recv()
                 except EOFError:
-                    res = _failed(
+                    res = failed_result(
                         tasks[i],
                         no_rows,
                         f"the run's process died without a result (exit code {proc.exitcode}"
@@ -160,7 +160,9 @@ def run_tasks(
                     proc.join()
                     receiver.close()
                     del running[receiver]
-                    res = _failed(tasks[i], no_rows, f"timed out: killed after {timeout_s:g} s")
+                    res = failed_result(
+                        tasks[i], no_rows, f"timed out: killed after {timeout_s:g} s"
+                    )
                     res["wall_s"] = now - t0
                     finish(i, res)
     finally:
@@ -181,7 +183,7 @@ def _summary(res: dict[str, Any], done: int, total: int) -> str:
     )
 
 
-def _failed(task: dict[str, Any], no_rows: str, problem: str) -> dict[str, Any]:
+def failed_result(task: dict[str, Any], no_rows: str, problem: str) -> dict[str, Any]:
     out = {k: task[k] for k in ("mode", "trajectory", "noise", "seed", "duration_s")}
     out.update(status="failed", problems=[problem], metrics={}, wall_s=0.0)
     out[no_rows] = None
