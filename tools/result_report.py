@@ -72,6 +72,8 @@ def render_markdown(cells: list[Cell], meta: dict[str, Any]) -> str:
         "",
         "Generated, not written by hand: every number below comes from running the graphs.",
         f"Regenerate with `{meta.get('command', 'python -m ultrafine.tools.open_loop_results')}`.",
+        "The closed loop has its own generated report: [results-closed-loop.md]"
+        "(results-closed-loop.md).",
         "",
         f"- date: {meta.get('date', '?')}",
         f"- commit: {meta.get('commit', '?')}",
