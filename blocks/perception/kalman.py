@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from filterpy.kalman import KalmanFilter as FilterPyKF
 
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
 from ultrafine.blocks.messages.stage import StageCommand, StageState
@@ -55,6 +54,9 @@ class TranslationKalmanFilter(Block):
     pitch_um = Param(4.86, doc="pixel pitch, to turn stage um into image px", unit="um", gt=0)
 
     def start(self) -> None:
+        # imported here: filterpy pulls in scipy (0.6 s), which graph checks do not need
+        from filterpy.kalman import KalmanFilter as FilterPyKF
+
         kf = FilterPyKF(dim_x=4, dim_z=2, dim_u=2)
         kf.H = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
         kf.B = np.array([[1.0, 0], [0, 1.0], [0, 0], [0, 0]])
