@@ -10,11 +10,21 @@ seeds, as built from run results by :func:`aggregate`.
 from __future__ import annotations
 
 import dataclasses
-import statistics
 from collections.abc import Iterable
 from typing import Any
 
-from ultrafine.tools.result_cells import GRAPHS, SEED0, TRAJECTORIES, mark, noise_label
+from ultrafine.tools.result_cells import (
+    GRAPHS,
+    SEED0,
+    TRAJECTORIES,
+    cell_fields,
+    group_runs,
+    mark,
+    mean_metric,
+    metric_values,
+    noise_label,
+    seeds_text,
+)
 from ultrafine.tools.result_stats import mean_ci
 
 __all__ = [
@@ -33,6 +43,7 @@ __all__ = [
     "axis_marks",
     "cell_mark",
     "noise_label",
+    "seeds_text",
     "target",
 ]
 
@@ -131,50 +142,24 @@ class ClCell:
         return target(self.mode, self.trajectory, axis, self.noise)
 
 
-def _mean(values: list[float]) -> float | None:
-    return statistics.fmean(values) if values else None
-
-
 def aggregate(results: Iterable[dict[str, Any]]) -> list[ClCell]:
     """Group run results (dicts with mode, trajectory, noise, seed, status, metrics) into
     cells, ordered by mode, trajectory and noise."""
-    groups: dict[tuple[str, str, float], list[dict[str, Any]]] = {}
-    for r in results:
-        groups.setdefault((r["mode"], r["trajectory"], float(r["noise"])), []).append(r)
-    mode_order = {m: i for i, m in enumerate(MODES)}
-    traj_order = {t: i for i, t in enumerate(TRAJECTORIES)}
     cells = []
-    for (mode, trajectory, noise), runs in sorted(
-        groups.items(),
-        key=lambda kv: (mode_order.get(kv[0][0], 99), traj_order.get(kv[0][1], 99), kv[0]),
-    ):
-        ok = [r for r in runs if r.get("status") == "ok"]
-
-        def col(name: str, ok=ok) -> list[float]:
-            return [float(r["metrics"][name]) for r in ok if name in r["metrics"]]
-
+    for key, runs, ok in group_runs(results, MODES):
         sigma, sigma_ci = {}, {}
         for axis in AXES:
-            values = col(f"sigma_{axis}_arcsec")
+            values = metric_values(ok, f"sigma_{axis}_arcsec")
             sigma[axis], sigma_ci[axis] = mean_ci(values) if values else (None, None)
         cells.append(
             ClCell(
-                mode=mode,
-                trajectory=trajectory,
-                noise=noise,
-                runs=len(runs),
-                failed=len(runs) - len(ok),
+                **cell_fields(key, runs, ok),
                 sigma=sigma,
                 sigma_ci=sigma_ci,
-                measured={a: _mean(col(f"sigma_{a}_measured_arcsec")) for a in AXES},
-                rms_radial=_mean(col("rms_radial_arcsec")),
-                settle_time=_mean(col("settle_time_s")),
-                saturated=_mean(col("saturated_fraction")),
-                problems=[
-                    f"seed {r.get('seed', '?')}: {'; '.join(r.get('problems') or []) or 'failed'}"
-                    for r in runs
-                    if r.get("status") != "ok"
-                ],
+                measured={a: mean_metric(ok, f"sigma_{a}_measured_arcsec") for a in AXES},
+                rms_radial=mean_metric(ok, "rms_radial_arcsec"),
+                settle_time=mean_metric(ok, "settle_time_s"),
+                saturated=mean_metric(ok, "saturated_fraction"),
             )
         )
     return cells
@@ -195,7 +180,3 @@ def cell_mark(cell: ClCell) -> str:
     if not marks:
         return ""
     return "met" if all(m == "met" for m in marks) else "MISSED"
-
-
-def seeds_text(seeds: int) -> str:
-    return f"seeds {SEED0}..{SEED0 + seeds - 1}" if seeds > 1 else f"seed {SEED0}"

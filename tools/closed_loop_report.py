@@ -9,15 +9,14 @@ from ultrafine.tools.closed_loop_cells import (
     EXAMPLE,
     MODES,
     SEED0,
-    TRAJECTORIES,
     ClCell,
     axis_marks,
     cell_mark,
     noise_label,
-    seeds_text,
 )
 from ultrafine.tools.result_cells import JITTER_ARCSEC_PER_LEVEL
-from ultrafine.tools.result_report import _bold_missed, _frac, _num, _table
+from ultrafine.tools.result_meta import failures_section, meta_lines
+from ultrafine.tools.result_report import _bold_missed, _frac, _num, _table, grid_cells, mode_grid
 from ultrafine.tools.result_stats import CONFIDENCE
 
 
@@ -84,18 +83,8 @@ def render_markdown(cells: list[ClCell], meta: dict[str, Any]) -> str:
         "(the paper's numbers come from ../shared/reference/NOTES.md, Table 4).",
         f"Regenerate with `{command}`.",
         "",
-        f"- date: {meta.get('date', '?')}",
-        f"- commit: {meta.get('commit', '?')}",
-        f"- machine: {meta.get('cpu', '?')}, {meta.get('cpus', '?')} cores"
-        + (f", Python {meta['python']}" if meta.get("python") else ""),
+        *meta_lines(meta, seeds),
     ]
-    wall = meta.get("wall_s")
-    lines.append(
-        f"- seeds per cell: {seeds} ({seeds_text(seeds)})"
-        + (f"; --jobs {meta['jobs']}" if "jobs" in meta else "")
-        + (f"; total wall time {wall / 60:.1f} min" if wall is not None else "")
-        + (f"; limits {meta['limits']}" if meta.get("limits") else "")
-    )
     path, sha = meta.get("graph", ("graphs/sim-closed-loop.yaml", None))
     lines.append(f"- graph: `{path}`" + (f" (sha256 {sha})" if sha else ""))
     durations = meta.get("durations", {})
@@ -164,10 +153,7 @@ def render_markdown(cells: list[ClCell], meta: dict[str, Any]) -> str:
         mc = [c for c in cells if c.mode == key]
         if not mc:
             continue
-        noises = sorted({c.noise for c in mc})
-        trajs = [t for t in TRAJECTORIES if any(c.trajectory == t for c in mc)]
-        trajs += sorted({c.trajectory for c in mc} - set(trajs))
-        by = {(c.trajectory, c.noise): c for c in mc}
+        noises, trajs, by = mode_grid(mc)
         lines += [
             f"## {m.label}",
             "",
@@ -196,31 +182,27 @@ def render_markdown(cells: list[ClCell], meta: dict[str, Any]) -> str:
         lines += _table(header, rows, align="ll" + "r" * (len(header) - 2))
         lines += ["", "Per cell:", ""]
         detail = []
-        for t in trajs:
-            for n in noises:
-                c = by.get((t, n))
-                if c is None:
-                    continue
-                detail.append(
-                    [
-                        t,
-                        noise_label(n),
-                        _sigma_text(c, "x"),
-                        _sigma_text(c, "y"),
-                        _num(c.measured["x"]),
-                        _num(c.measured["y"]),
-                        _num(c.rms_radial),
-                        _settle(c.settle_time),
-                        _frac(c.saturated),
-                        _num(c.paper("x")),
-                        _num(c.paper("y")),
-                        _ratio(c.ratio("x")),
-                        _ratio(c.ratio("y")),
-                        f"{c.runs - c.failed}/{c.runs}",
-                        _target_text(c),
-                        _mark_text(c),
-                    ]
-                )
+        for t, n, c in grid_cells(trajs, noises, by):
+            detail.append(
+                [
+                    t,
+                    noise_label(n),
+                    _sigma_text(c, "x"),
+                    _sigma_text(c, "y"),
+                    _num(c.measured["x"]),
+                    _num(c.measured["y"]),
+                    _num(c.rms_radial),
+                    _settle(c.settle_time),
+                    _frac(c.saturated),
+                    _num(c.paper("x")),
+                    _num(c.paper("y")),
+                    _ratio(c.ratio("x")),
+                    _ratio(c.ratio("y")),
+                    f"{c.runs - c.failed}/{c.runs}",
+                    _target_text(c),
+                    _mark_text(c),
+                ]
+            )
         lines += _table(
             [
                 "trajectory",
@@ -265,6 +247,5 @@ def render_markdown(cells: list[ClCell], meta: dict[str, Any]) -> str:
             lines += [f"![3-sigma error ellipse]({meta['ellipse_plot']})", ""]
         if meta.get("time_plot"):
             lines += [f"![error against time]({meta['time_plot']})", ""]
-    if failures:
-        lines += ["## Failed runs", ""] + [f"- {f}" for f in failures] + [""]
+    lines += failures_section(failures)
     return "\n".join(lines).rstrip("\n") + "\n"

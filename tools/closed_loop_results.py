@@ -23,16 +23,14 @@ in the report is written here: all come from the runs.
 
 from __future__ import annotations
 
-import argparse
-import datetime as dt
 import math
-import shlex
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ultrafine.tools import result_meta
 from ultrafine.tools.closed_loop_cells import (
     EXAMPLE,
     GRAPH,
@@ -59,7 +57,7 @@ from ultrafine.tools.closed_loop_runs import (
     make_tasks,
     run_tasks,
 )
-from ultrafine.tools.open_loop_results import _git_commit, _sha
+from ultrafine.tools.result_meta import file_sha, run_meta
 
 PROG = "python -m ultrafine.tools.closed_loop_results"
 
@@ -99,37 +97,25 @@ def generate(
     log=None,
 ) -> tuple[list[ClCell], dict[str, Any]]:
     """Run the cells, write ``out`` (markdown) and its SVGs beside it; return (cells, meta)."""
-    from ultrafine.runtime.results import host_info
-
     out = Path(out)
     wall0 = time.perf_counter()
     tasks = make_tasks(modes, trajectories, noises, seeds, duration_s)
     memory_gb = memory_gb or default_memory_limit_gb(jobs)
     results = run_tasks(tasks, jobs, log=log, timeout_s=timeout_s, memory_gb=memory_gb)
     cells = aggregate(results)
-    host = host_info()
     settles = sorted({r["settle_s"] for r in results if r.get("settle_s") is not None})
-    meta: dict[str, Any] = {
-        "command": command or f"{PROG} --out {out}",
-        "date": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": _git_commit(),
-        "cpu": host["cpu"],
-        "cpus": host["cpus"],
-        "python": host["python"],
-        "seeds": seeds,
-        "jobs": jobs,
-        "limits": f"{timeout_s:g} s and {memory_gb:.1f} GB per run" if timeout_s else None,
-        "wall_s": time.perf_counter() - wall0,
-        "durations": {m: duration_s or MODES[m].default_duration_s for m in modes},
-        "graph": (f"graphs/{GRAPH}", _sha(GRAPHS / GRAPH)),
-        "settle_s": settles[0] if len(settles) == 1 else None,
-        "failures": [
-            f"{r['mode']} {r['trajectory']} noise {r['noise']:g} seed {r['seed']}: "
-            f"{r['status']}: {'; '.join(r['problems']) or 'no metrics'}"
-            for r in results
-            if r["status"] != "ok"
-        ],
-    }
+    meta = run_meta(
+        results,
+        command=command or f"{PROG} --out {out}",
+        seeds=seeds,
+        jobs=jobs,
+        timeout_s=timeout_s,
+        memory_gb=memory_gb,
+        wall0=wall0,
+        durations={m: duration_s or MODES[m].default_duration_s for m in modes},
+        graph=(f"graphs/{GRAPH}", file_sha(GRAPHS / GRAPH)),
+        settle_s=settles[0] if len(settles) == 1 else None,
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     example = next((r for r in results if r.get("residual_rows")), None)
     if example is not None:
@@ -150,47 +136,14 @@ def generate(
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; 0 when every run finished, 1 when some run failed (report still written)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--out", default="docs/results-closed-loop.md", help="markdown file to write"
+    return result_meta.main(
+        argv,
+        module="ultrafine.tools.closed_loop_results",
+        description=__doc__.splitlines()[0],
+        out_default="docs/results-closed-loop.md",
+        duration_help="graph time per run, both modes (default: 20 s at 10 Hz, 8 s at 500 Hz)",
+        generate=generate,
     )
-    parser.add_argument(
-        "--duration",
-        type=float,
-        metavar="S",
-        help="graph time per run, both modes (default: 20 s at 10 Hz, 8 s at 500 Hz)",
-    )
-    parser.add_argument("--seeds", type=int, default=1, metavar="N", help="seeds per cell")
-    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="runs in parallel")
-    parser.add_argument(
-        "--timeout",
-        type=float,
-        default=DEFAULT_TIMEOUT_S,
-        metavar="S",
-        help=f"kill a run after S s of wall time (default {DEFAULT_TIMEOUT_S:g})",
-    )
-    parser.add_argument(
-        "--max-memory-gb",
-        type=float,
-        metavar="GB",
-        help="address space per run (default: 70%% of the memory over --jobs, at most 8)",
-    )
-    args = parser.parse_args(argv)
-    if args.seeds < 1 or args.jobs < 1 or (args.duration is not None and args.duration <= 0):
-        parser.error("--seeds and --jobs must be >= 1 and --duration > 0")
-    command = shlex.join(["python", "-m", "ultrafine.tools.closed_loop_results", *argv])
-    cells, meta = generate(
-        Path(args.out),
-        duration_s=args.duration,
-        seeds=args.seeds,
-        jobs=args.jobs,
-        command=command,
-        timeout_s=args.timeout,
-        memory_gb=args.max_memory_gb,
-    )
-    print(f"wrote {args.out} ({len(cells)} cells, {meta['wall_s']:.0f} s)", file=sys.stderr)
-    return 1 if meta["failures"] else 0
 
 
 if __name__ == "__main__":

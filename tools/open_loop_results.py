@@ -22,23 +22,18 @@ the runs, so rerunning the command after a change to the graphs or blocks refres
 
 from __future__ import annotations
 
-import argparse
-import datetime as dt
-import hashlib
-import shlex
-import subprocess
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ultrafine.tools import result_meta
 from ultrafine.tools.result_cells import (
     EXAMPLE,
     GRAPHS,
     MODES,
     NOISES,
-    REPO,
     SEED0,
     TRAJECTORIES,
     Cell,
@@ -48,6 +43,7 @@ from ultrafine.tools.result_cells import (
     paper_mark,
     target_mark,
 )
+from ultrafine.tools.result_meta import file_sha, run_meta
 from ultrafine.tools.result_plots import rmse_plot_svg, tracking_plot_svg
 from ultrafine.tools.result_report import _frac, _num, render_markdown
 from ultrafine.tools.result_runs import (
@@ -78,32 +74,6 @@ __all__ = [
 ]
 
 
-def _git_commit() -> str:
-    try:
-        sha = subprocess.run(
-            ["git", "rev-parse", "--short=12", "HEAD"],
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain"], cwd=REPO, capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown (not a git checkout)"
-    if dirty:
-        return f"{sha} with uncommitted changes"
-    return sha
-
-
-def _sha(path: Path) -> str:
-    try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()[:12]
-    except OSError:
-        return "missing"
-
-
 def generate(
     out: Path,
     *,
@@ -119,35 +89,23 @@ def generate(
     log=None,
 ) -> tuple[list[Cell], dict[str, Any]]:
     """Run the cells, write ``out`` (markdown) and its SVGs beside it; return (cells, meta)."""
-    from ultrafine.runtime.results import host_info
-
     out = Path(out)
     wall0 = time.perf_counter()
     tasks = make_tasks(modes, trajectories, noises, seeds, duration_s)
     memory_gb = memory_gb or default_memory_limit_gb(jobs)
     results = run_tasks(tasks, jobs, log=log, timeout_s=timeout_s, memory_gb=memory_gb)
     cells = aggregate(results)
-    host = host_info()
-    meta: dict[str, Any] = {
-        "command": command or "python -m ultrafine.tools.open_loop_results --out " + str(out),
-        "date": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": _git_commit(),
-        "cpu": host["cpu"],
-        "cpus": host["cpus"],
-        "python": host["python"],
-        "seeds": seeds,
-        "jobs": jobs,
-        "limits": f"{timeout_s:g} s and {memory_gb:.1f} GB per run" if timeout_s else None,
-        "wall_s": time.perf_counter() - wall0,
-        "durations": {m: duration_s or MODES[m].default_duration_s for m in modes},
-        "graphs": {m: (f"graphs/{MODES[m].graph}", _sha(GRAPHS / MODES[m].graph)) for m in modes},
-        "failures": [
-            f"{r['mode']} {r['trajectory']} noise {r['noise']:g} seed {r['seed']}: "
-            f"{r['status']}: {'; '.join(r['problems']) or 'no metrics'}"
-            for r in results
-            if r["status"] != "ok"
-        ],
-    }
+    meta = run_meta(
+        results,
+        command=command or "python -m ultrafine.tools.open_loop_results --out " + str(out),
+        seeds=seeds,
+        jobs=jobs,
+        timeout_s=timeout_s,
+        memory_gb=memory_gb,
+        wall0=wall0,
+        durations={m: duration_s or MODES[m].default_duration_s for m in modes},
+        graphs={m: (f"graphs/{MODES[m].graph}", file_sha(GRAPHS / MODES[m].graph)) for m in modes},
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     plot = out.with_name(f"{out.stem}-open-loop.svg")
     plot.write_text(rmse_plot_svg(cells), encoding="utf-8")
@@ -165,48 +123,16 @@ def generate(
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; 0 when every run finished, 1 when some run failed (report still written)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(
-        prog="python -m ultrafine.tools.open_loop_results",
+    return result_meta.main(
+        argv,
+        module="ultrafine.tools.open_loop_results",
         description=__doc__.splitlines()[0],
+        out_default="docs/results.md",
+        duration_help=(
+            "graph time per run, both modes (default: 20 s at 10 Hz, 10 s high-frequency)"
+        ),
+        generate=generate,
     )
-    parser.add_argument("--out", default="docs/results.md", help="markdown file to write")
-    parser.add_argument(
-        "--duration",
-        type=float,
-        metavar="S",
-        help="graph time per run, both modes (default: 20 s at 10 Hz, 10 s high-frequency)",
-    )
-    parser.add_argument("--seeds", type=int, default=1, metavar="N", help="seeds per cell")
-    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="runs in parallel")
-    parser.add_argument(
-        "--timeout",
-        type=float,
-        default=DEFAULT_TIMEOUT_S,
-        metavar="S",
-        help=f"kill a run after S s of wall time (default {DEFAULT_TIMEOUT_S:g})",
-    )
-    parser.add_argument(
-        "--max-memory-gb",
-        type=float,
-        metavar="GB",
-        help="address space per run (default: 70%% of the memory over --jobs, at most 8)",
-    )
-    args = parser.parse_args(argv)
-    if args.seeds < 1 or args.jobs < 1 or (args.duration is not None and args.duration <= 0):
-        parser.error("--seeds and --jobs must be >= 1 and --duration > 0")
-    command = shlex.join(["python", "-m", "ultrafine.tools.open_loop_results", *argv])
-    cells, meta = generate(
-        Path(args.out),
-        duration_s=args.duration,
-        seeds=args.seeds,
-        jobs=args.jobs,
-        command=command,
-        timeout_s=args.timeout,
-        memory_gb=args.max_memory_gb,
-    )
-    print(f"wrote {args.out} ({len(cells)} cells, {meta['wall_s']:.0f} s)", file=sys.stderr)
-    return 1 if meta["failures"] else 0
 
 
 if __name__ == "__main__":

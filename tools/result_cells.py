@@ -106,50 +106,77 @@ class Cell:
         return paper_claim(self.mode, self.noise)
 
 
-def _mean(values: list[float]) -> float | None:
+def mean_metric(ok: Iterable[dict[str, Any]], name: str) -> float | None:
+    """The mean of the metric ``name`` over the runs that have it (None: none has)."""
+    values = metric_values(ok, name)
     return statistics.fmean(values) if values else None
+
+
+def group_runs(
+    results: Iterable[dict[str, Any]], modes: Iterable[str]
+) -> list[tuple[tuple[str, str, float], list[dict[str, Any]], list[dict[str, Any]]]]:
+    """Run results (dicts with mode, trajectory, noise, status, metrics) grouped by
+    (mode, trajectory, noise), ordered by mode (as in ``modes``), trajectory and noise:
+    ((mode, trajectory, noise), its runs, those of them that finished ok)."""
+    groups: dict[tuple[str, str, float], list[dict[str, Any]]] = {}
+    for r in results:
+        groups.setdefault((r["mode"], r["trajectory"], float(r["noise"])), []).append(r)
+    mode_order = {m: i for i, m in enumerate(modes)}
+    traj_order = {t: i for i, t in enumerate(TRAJECTORIES)}
+    ordered = sorted(
+        groups.items(),
+        key=lambda kv: (mode_order.get(kv[0][0], 99), traj_order.get(kv[0][1], 99), kv[0]),
+    )
+    return [(key, runs, [r for r in runs if r.get("status") == "ok"]) for key, runs in ordered]
+
+
+def metric_values(ok: Iterable[dict[str, Any]], name: str) -> list[float]:
+    """The metric ``name`` of each run that has it."""
+    return [float(r["metrics"][name]) for r in ok if name in r["metrics"]]
+
+
+def cell_fields(
+    key: tuple[str, str, float], runs: list[dict[str, Any]], ok: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """What every cell says of its runs: mode, trajectory, noise, runs, failed, problems."""
+    mode, trajectory, noise = key
+    return {
+        "mode": mode,
+        "trajectory": trajectory,
+        "noise": noise,
+        "runs": len(runs),
+        "failed": len(runs) - len(ok),
+        "problems": run_problems(runs),
+    }
+
+
+def run_problems(runs: Iterable[dict[str, Any]]) -> list[str]:
+    """One line per failed run: its seed and problems."""
+    return [
+        f"seed {r.get('seed', '?')}: {'; '.join(r.get('problems') or []) or 'failed'}"
+        for r in runs
+        if r.get("status") != "ok"
+    ]
 
 
 def aggregate(results: Iterable[dict[str, Any]]) -> list[Cell]:
     """Group run results (dicts with mode, trajectory, noise, status, metrics) into cells,
     ordered by mode, trajectory and noise."""
-    groups: dict[tuple[str, str, float], list[dict[str, Any]]] = {}
-    for r in results:
-        groups.setdefault((r["mode"], r["trajectory"], float(r["noise"])), []).append(r)
-    mode_order = {m: i for i, m in enumerate(MODES)}
-    traj_order = {t: i for i, t in enumerate(TRAJECTORIES)}
     cells = []
-    for (mode, trajectory, noise), runs in sorted(
-        groups.items(),
-        key=lambda kv: (mode_order.get(kv[0][0], 99), traj_order.get(kv[0][1], 99), kv[0]),
-    ):
-        ok = [r for r in runs if r.get("status") == "ok"]
-
-        def col(name: str, ok=ok) -> list[float]:
-            return [float(r["metrics"][name]) for r in ok if name in r["metrics"]]
-
-        rmse_values = col("rmse_arcsec")
+    for key, runs, ok in group_runs(results, MODES):
+        rmse_values = metric_values(ok, "rmse_arcsec")
         mean, ci = mean_ci(rmse_values) if rmse_values else (None, None)
         cells.append(
             Cell(
-                mode=mode,
-                trajectory=trajectory,
-                noise=noise,
-                runs=len(runs),
-                failed=len(runs) - len(ok),
+                **cell_fields(key, runs, ok),
                 rmse=mean,
                 rmse_ci=ci,
-                rmse_x=_mean(col("rmse_x_arcsec")),
-                rmse_y=_mean(col("rmse_y_arcsec")),
-                max_error=_mean(col("max_error_arcsec")),
-                tracked=_mean(col("tracked_fraction")),
-                batches=_mean(col("batches")),
+                rmse_x=mean_metric(ok, "rmse_x_arcsec"),
+                rmse_y=mean_metric(ok, "rmse_y_arcsec"),
+                max_error=mean_metric(ok, "max_error_arcsec"),
+                tracked=mean_metric(ok, "tracked_fraction"),
+                batches=mean_metric(ok, "batches"),
                 rmse_values=rmse_values,
-                problems=[
-                    f"seed {r.get('seed', '?')}: {'; '.join(r.get('problems') or []) or 'failed'}"
-                    for r in runs
-                    if r.get("status") != "ok"
-                ],
             )
         )
     return cells
@@ -176,3 +203,7 @@ def paper_mark(cell: Cell) -> str:
 
 def noise_label(noise: float) -> str:
     return "0 (none)" if noise == 0 else f"{noise:.0e}".replace("e-0", "e-")
+
+
+def seeds_text(seeds: int) -> str:
+    return f"seeds {SEED0}..{SEED0 + seeds - 1}" if seeds > 1 else f"seed {SEED0}"

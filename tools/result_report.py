@@ -18,6 +18,7 @@ from ultrafine.tools.result_cells import (
     paper_mark,
     target_mark,
 )
+from ultrafine.tools.result_meta import failures_section, meta_lines
 from ultrafine.tools.result_stats import CONFIDENCE
 
 
@@ -44,6 +45,22 @@ def _table(header: list[str], rows: list[list[str]], align: str | None = None) -
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(sep) + " |"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return lines
+
+
+def mode_grid(mode_cells: list[Any]) -> tuple[list[float], list[str], dict[tuple[str, float], Any]]:
+    """One mode's cells as a grid: (noises, trajectories in the usual order then any
+    others, {(trajectory, noise): cell})."""
+    noises = sorted({c.noise for c in mode_cells})
+    trajs = [t for t in TRAJECTORIES if any(c.trajectory == t for c in mode_cells)]
+    trajs += sorted({c.trajectory for c in mode_cells} - set(trajs))
+    return noises, trajs, {(c.trajectory, c.noise): c for c in mode_cells}
+
+
+def grid_cells(
+    trajs: list[str], noises: list[float], by: dict[tuple[str, float], Any]
+) -> list[tuple[str, float, Any]]:
+    """(trajectory, noise, cell) of each cell of a :func:`mode_grid`, row by row."""
+    return [(t, n, by[(t, n)]) for t in trajs for n in noises if (t, n) in by]
 
 
 def _rmse_text(cell: Cell) -> str:
@@ -75,19 +92,8 @@ def render_markdown(cells: list[Cell], meta: dict[str, Any]) -> str:
         "The closed loop has its own generated report: [results-closed-loop.md]"
         "(results-closed-loop.md).",
         "",
-        f"- date: {meta.get('date', '?')}",
-        f"- commit: {meta.get('commit', '?')}",
-        f"- machine: {meta.get('cpu', '?')}, {meta.get('cpus', '?')} cores"
-        + (f", Python {meta['python']}" if meta.get("python") else ""),
+        *meta_lines(meta, seeds),
     ]
-    wall = meta.get("wall_s")
-    lines.append(
-        f"- seeds per cell: {seeds} "
-        + (f"(seeds {SEED0}..{SEED0 + seeds - 1})" if seeds > 1 else f"(seed {SEED0})")
-        + (f"; --jobs {meta['jobs']}" if "jobs" in meta else "")
-        + (f"; total wall time {wall / 60:.1f} min" if wall is not None else "")
-        + (f"; limits {meta['limits']}" if meta.get("limits") else "")
-    )
     durations = meta.get("durations", {})
     graphs = meta.get("graphs", {})
     for key, m in MODES.items():
@@ -150,10 +156,7 @@ def render_markdown(cells: list[Cell], meta: dict[str, Any]) -> str:
         mc = [c for c in cells if c.mode == key]
         if not mc:
             continue
-        noises = sorted({c.noise for c in mc})
-        trajs = [t for t in TRAJECTORIES if any(c.trajectory == t for c in mc)]
-        trajs += sorted({c.trajectory for c in mc} - set(trajs))
-        by = {(c.trajectory, c.noise): c for c in mc}
+        noises, trajs, by = mode_grid(mc)
         lines += [f"## {m.label}", "", f"RMSE (arcsec) vs noise level, `graphs/{m.graph}`:", ""]
         rows = []
         for t in trajs:
@@ -183,29 +186,25 @@ def render_markdown(cells: list[Cell], meta: dict[str, Any]) -> str:
         )
         lines += ["", "Per cell:", ""]
         detail = []
-        for t in trajs:
-            for n in noises:
-                c = by.get((t, n))
-                if c is None:
-                    continue
-                claim = c.paper
-                detail.append(
-                    [
-                        t,
-                        noise_label(n),
-                        _num(JITTER_ARCSEC_PER_LEVEL * n) if n else "0",
-                        _rmse_text(c),
-                        _num(c.rmse_x),
-                        _num(c.rmse_y),
-                        _num(c.max_error),
-                        _frac(c.tracked),
-                        f"{c.runs - c.failed}/{c.runs}",
-                        f"<= {c.target:g}" if c.target is not None else "-",
-                        _bold_missed(target_mark(c)) or "-",
-                        claim[0] if claim else "-",
-                        _bold_missed(paper_mark(c)) or "-",
-                    ]
-                )
+        for t, n, c in grid_cells(trajs, noises, by):
+            claim = c.paper
+            detail.append(
+                [
+                    t,
+                    noise_label(n),
+                    _num(JITTER_ARCSEC_PER_LEVEL * n) if n else "0",
+                    _rmse_text(c),
+                    _num(c.rmse_x),
+                    _num(c.rmse_y),
+                    _num(c.max_error),
+                    _frac(c.tracked),
+                    f"{c.runs - c.failed}/{c.runs}",
+                    f"<= {c.target:g}" if c.target is not None else "-",
+                    _bold_missed(target_mark(c)) or "-",
+                    claim[0] if claim else "-",
+                    _bold_missed(paper_mark(c)) or "-",
+                ]
+            )
         lines += _table(
             [
                 "trajectory",
@@ -237,6 +236,5 @@ def render_markdown(cells: list[Cell], meta: dict[str, Any]) -> str:
             f"![tracking example]({meta['example_plot']})",
             "",
         ]
-    if failures:
-        lines += ["## Failed runs", ""] + [f"- {f}" for f in failures] + [""]
+    lines += failures_section(failures)
     return "\n".join(lines).rstrip("\n") + "\n"

@@ -16,7 +16,7 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,30 +25,41 @@ from ultrafine.tools.result_cells import EXAMPLE, GRAPHS, MODES, SEED0
 DEFAULT_TIMEOUT_S = 240.0  # wall time per run before it is killed (cells take seconds)
 
 
-def run_one(task: dict[str, Any]) -> dict[str, Any]:
-    """Run one (mode, trajectory, noise, seed) in this process, in a temporary run folder;
-    return its metrics (and the trajectory rows if ``task['keep_trajectory']``)."""
+def run_graph_task(
+    task: dict[str, Any],
+    sets: dict[str, Any],
+    *,
+    rows_field: str,
+    keep_rows: bool,
+    prefix: str,
+    prepare: Callable[[Any, dict[str, Any]], str] | None = None,
+    columns: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Load ``task['graph']`` with ``sets`` and the task's seed, run it in this process in
+    a temporary run folder (named ``prefix``...); return its status, problems and metrics,
+    and (if ``keep_rows``) the rows of its rows file, as floats (only ``columns`` if given)
+    in ``rows_field``. ``prepare(graph, result)`` may note what the loaded graph says in
+    the result and names the rows file (default trajectory.csv)."""
     from ultrafine.runtime.loader import GraphError, load_graph
     from ultrafine.runtime.runner import run_graph
 
-    out = failed_result(task, "trajectory_rows", "")
+    out = failed_result(task, rows_field, "")
     out["problems"] = []
-    sets = {"trajectory": task["trajectory"], "noise": float(task["noise"])}
-    sets["duration_s"] = float(task["duration_s"])
     wall0 = time.perf_counter()
     try:
         graph = load_graph(Path(task["graph"]), sets, seed=task["seed"])
-        with tempfile.TemporaryDirectory(prefix="ultrafine-open-loop-") as tmp:
+        rows_file = prepare(graph, out) if prepare is not None else "trajectory.csv"
+        with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
             outcome = run_graph(graph, Path(tmp) / "run", quiet=True)
             run_dir = outcome.out_dir
             out["status"] = outcome.run["status"]
             out["problems"] = list(outcome.run["problems"])
             out["metrics"] = json.loads((run_dir / "metrics.json").read_text())
-            traj = run_dir / "trajectory.csv"
-            if task.get("keep_trajectory") and traj.exists():
-                with open(traj, newline="", encoding="utf-8") as f:
-                    out["trajectory_rows"] = [
-                        {k: float(v) for k, v in row.items()} for row in csv.DictReader(f)
+            rows_path = run_dir / rows_file
+            if keep_rows and rows_path.exists():
+                with open(rows_path, newline="", encoding="utf-8") as f:
+                    out[rows_field] = [
+                        {k: float(row[k]) for k in (columns or row)} for row in csv.DictReader(f)
                     ]
     except GraphError as exc:
         out["problems"] = [str(p) for p in exc.problems]
@@ -58,30 +69,52 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def run_one(task: dict[str, Any]) -> dict[str, Any]:
+    """Run one (mode, trajectory, noise, seed) in this process, in a temporary run folder;
+    return its metrics (and the trajectory rows if ``task['keep_trajectory']``)."""
+    sets = {"trajectory": task["trajectory"], "noise": float(task["noise"])}
+    sets["duration_s"] = float(task["duration_s"])
+    return run_graph_task(
+        task,
+        sets,
+        rows_field="trajectory_rows",
+        keep_rows=bool(task.get("keep_trajectory")),
+        prefix="ultrafine-open-loop-",
+    )
+
+
 def make_tasks(
     modes: Iterable[str],
     trajectories: Iterable[str],
     noises: Iterable[float],
     seeds: int,
     duration_s: float | None,
+    *,
+    table: Mapping[str, Any] = MODES,
+    example: tuple[str, str, float] = EXAMPLE,
+    graph: str | None = None,
+    keep: str = "keep_trajectory",
 ) -> list[dict[str, Any]]:
-    """One task per (mode, trajectory, noise, seed); the example cell keeps its trajectory."""
+    """One task per (mode, trajectory, noise, seed); the example cell keeps its trajectory.
+
+    By default the open loop's: modes from ``table`` (:data:`MODES`), each with its own
+    graph unless ``graph`` names one for all; the ``example`` cell's first seed gets
+    ``keep`` set (true), every other task has it false."""
     tasks = []
     for mode in modes:
-        m = MODES[mode]
+        m = table[mode]
         for trajectory in trajectories:
             for noise in noises:
                 for seed in range(SEED0, SEED0 + seeds):
                     tasks.append(
                         {
                             "mode": mode,
-                            "graph": str(GRAPHS / m.graph),
+                            "graph": str(GRAPHS / (graph or m.graph)),
                             "trajectory": trajectory,
                             "noise": float(noise),
                             "seed": seed,
                             "duration_s": duration_s or m.default_duration_s,
-                            "keep_trajectory": (mode, trajectory, noise) == EXAMPLE
-                            and seed == SEED0,
+                            keep: (mode, trajectory, noise) == example and seed == SEED0,
                         }
                     )
     return tasks

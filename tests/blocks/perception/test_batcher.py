@@ -72,6 +72,11 @@ def test_sliding_windows_overlap_and_count_each_duplicate_once():
     h.stop()
     b = h.outputs["events"]
     assert [(w.t_start_us, w.t_end_us) for w in b] == [
-        (0, 5_000), (0, 10_000), (0, 15_000), (0, 20_000), (5_000, 25_000)]
+        (0, 5_000),
+        (0, 10_000),
+        (0, 15_000),
+        (0, 20_000),
+        (5_000, 25_000),
+    ]
     assert [len(w.events) for w in b] == [1, 2, 3, 4, 4]
     assert h.metrics["block_duplicate_events"] == 1
