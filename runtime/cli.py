@@ -119,6 +119,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return module.main(args.rest)
 
 
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from ultrafine.blocks.io import EventFileError
+    from ultrafine.blocks.io.inspect import main as inspect_main
+
+    try:
+        print(inspect_main(args.file, as_json=args.json), end="")
+    except EventFileError as exc:
+        return _usage_error(str(exc))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ultrafine", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"ultrafine {_version()}")
@@ -167,6 +178,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", choices=sorted(BENCHES))
     p.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own options")
     p.set_defaults(fn=cmd_bench)
+
+    p = sub.add_parser("inspect", help="summarise an event file (format, geometry, events)")
+    p.add_argument("file", help="event file (Prophesee RAW: EVT 3.0 or EVT 2.0)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(fn=cmd_inspect)
     return parser
 
 

@@ -1,0 +1,104 @@
+"""Prophesee EVT 2.0 decoder: 32-bit little-endian words, type in bits 31..28.
+
+Word types: 0x0 CD_OFF / 0x1 CD_ON (time low 6 bits in 27..22, x in 21..11, y in 10..0),
+0x8 EVT_TIME_HIGH (the upper 28 bits of a 34-bit time in us), 0xA EXT_TRIGGER (time low in
+27..22, id in 12..8, value bit 0), 0xE OTHERS and 0xF CONTINUED (skipped). A TIME_HIGH that
+falls back by more than half its range counts one loop of 2**34 us.
+
+Events before the first TIME_HIGH have no time and are dropped (as OpenEB does).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..messages.events import EVENT_DTYPE
+from ._common import TRIGGER_DTYPE, ffill_at
+from .errors import EventFileError
+
+CD_OFF, CD_ON, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED = 0x0, 0x1, 0x8, 0xA, 0xE, 0xF
+_KNOWN = np.zeros(16, dtype=bool)
+_KNOWN[[CD_OFF, CD_ON, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED]] = True
+_TIME_LOOP = 1 << 34
+_LOOP_THRESHOLD = 1 << 27
+
+
+class Evt2Decoder:
+    """Decode EVT 2.0 data chunk by chunk; the state carries over between chunks."""
+
+    word_size = 4
+
+    def __init__(self, path="<stream>", data_offset: int = 0, width=None, height=None) -> None:
+        self.path = path
+        self.offset = data_offset
+        self.width, self.height = width, height
+        self._rest = b""
+        self.have_time = False
+        self.time_high = 0
+        self.loops = 0
+        self.base = 0
+        self.triggers = np.zeros(0, dtype=TRIGGER_DTYPE)
+
+    def decode(self, chunk: bytes) -> np.ndarray:
+        data = self._rest + bytes(chunk) if self._rest else chunk
+        n = len(data) // 4
+        self._rest = bytes(data[4 * n :])
+        w = np.frombuffer(data, dtype="<u4", count=n)
+        start = self.offset
+        self.offset += 4 * n
+        return self._decode_words(w, start)
+
+    def finish(self) -> None:
+        if self._rest:
+            raise EventFileError(
+                self.path,
+                self.offset,
+                f"file ends inside a 32-bit EVT2 word ({len(self._rest)} of 4 bytes)",
+            )
+
+    def _decode_words(self, w: np.ndarray, start: int) -> np.ndarray:
+        typ = (w >> 28).astype(np.uint8)
+        bad = ~_KNOWN[typ]
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise EventFileError(
+                self.path, start + 4 * i, f"not EVT2 data: unknown word type 0x{typ[i]:X}"
+            )
+        is_th = typ == TIME_HIGH
+        high = (w[is_th] & 0x0FFFFFFF).astype(np.int64)
+        if len(high):
+            prev = np.empty_like(high)
+            prev[0] = self.time_high if self.have_time else high[0]
+            prev[1:] = high[:-1]
+            loops = self.loops + np.cumsum(prev - high > _LOOP_THRESHOLD)
+            bases = (high << 6) + loops * _TIME_LOOP
+            first_th = int(np.argmax(is_th))
+        else:
+            loops = bases = high
+            first_th = len(w)
+        ok_from = 0 if self.have_time else first_th
+
+        ev = np.flatnonzero(typ <= CD_ON)
+        ev = ev[ev >= ok_from]
+        we = w[ev]
+        out = np.empty(len(ev), dtype=EVENT_DTYPE)
+        out["x"] = (we >> 11) & 0x7FF
+        out["y"] = we & 0x7FF
+        out["p"] = typ[ev]
+        out["t"] = ffill_at(is_th, bases, self.base, ev) + ((we >> 22) & 0x3F)
+
+        trig = np.flatnonzero(typ == EXT_TRIGGER)
+        trig = trig[trig >= ok_from]
+        wt = w[trig]
+        tr = np.empty(len(trig), dtype=TRIGGER_DTYPE)
+        tr["p"] = wt & 1
+        tr["id"] = (wt >> 8) & 0x1F
+        tr["t"] = ffill_at(is_th, bases, self.base, trig) + ((wt >> 22) & 0x3F)
+        self.triggers = tr
+
+        if len(high):
+            self.have_time = True
+            self.time_high = int(high[-1])
+            self.loops = int(loops[-1])
+            self.base = int(bases[-1])
+        return out
