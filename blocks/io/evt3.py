@@ -16,8 +16,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..messages.events import EVENT_DTYPE
-from ._common import TRIGGER_DTYPE, ffill_at, last_or
+from ._common import TRIGGER_DTYPE, ffill_at
 from .errors import EventFileError
+from .evt3_vectors import (
+    EVENTS_PER_WORD,
+    UNKNOWN_TYPES,
+    expand_masks,
+    last_index_fill,
+    vector_masks,
+)
 
 ADDR_Y, ADDR_X, VECT_BASE_X, VECT_12, VECT_8 = 0x0, 0x2, 0x3, 0x4, 0x5
 TIME_LOW, CONTINUED_4, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED_12 = 0x6, 0x7, 0x8, 0xA, 0xE, 0xF
@@ -71,22 +78,29 @@ class Evt3Decoder:
             )
 
     def _decode_words(self, w: np.ndarray, start: int) -> np.ndarray:
-        if len(w) == 0:
+        n = len(w)
+        if n == 0:
             self.triggers = np.zeros(0, dtype=TRIGGER_DTYPE)
             return np.zeros(0, dtype=EVENT_DTYPE)
-        typ = (w >> 12).astype(np.uint8)
-        val = w & 0x0FFF
-        bad = ~_KNOWN[typ]
-        if bad.any():
-            i = int(np.argmax(bad))
+        typ = w >> 12
+        if ((UNKNOWN_TYPES >> typ) & 1).any():
+            i = int(np.argmax((UNKNOWN_TYPES >> typ) & 1))
             raise EventFileError(
                 self.path, start + 2 * i, f"not EVT3 data: unknown word type 0x{typ[i]:X}"
             )
+        # Per-word passes dominate the cost, so the full-length work is: two running maxima
+        # (the latest ADDR_Y and time word before each word), one table look-up (events per
+        # word), one np.repeat (the word of each event) and the gathers into the output.
+        # Everything else runs on the few time and vector words only.
+        ramp = np.arange(1, n + 1, dtype=np.int32 if n < 2**31 - 1 else np.int64)
 
         # Time: TIME_HIGH sets the base (with loops), TIME_LOW adds the low bits to it.
         is_th = typ == TIME_HIGH
         is_time = is_th | (typ == TIME_LOW)
-        high = val[is_th].astype(np.int64)
+        tw = np.flatnonzero(is_time)
+        tw_val = (w[tw] & 0x0FFF).astype(np.int64)
+        th_in_tw = is_th[tw]
+        high = tw_val[th_in_tw]
         if len(high):
             prev = np.empty_like(high)
             prev[0] = self.time_high if self.have_time else high[0]
@@ -95,65 +109,64 @@ class Evt3Decoder:
             bases = (high << 12) + loops * _TIME_LOOP
         else:
             loops = bases = high
-        tw = np.flatnonzero(is_time)
-        th_in_tw = is_th[tw]
         base_at = ffill_at(th_in_tw, bases, self.base, np.arange(len(tw)))
-        tvals = np.where(th_in_tw, base_at, base_at + val[tw])
-        # Which time words come after the first TIME_HIGH (earlier ones have no base).
-        first_th = int(np.argmax(is_th)) if len(high) else len(w)
-        time_ok_from = 0 if self.have_time else first_th
+        tvals = np.where(th_in_tw, base_at, base_at + tw_val)
+        # Words before the first TIME_HIGH have no time base: their events are dropped.
+        time_ok_from = 0 if self.have_time else (int(tw[np.argmax(th_in_tw)]) if len(high) else n)
+        # Value tables indexed by 1 + word index, slot 0 holding the carried-in state.
+        t_table = np.empty(n + 1, dtype=np.int64)
+        t_table[0] = self.time
+        t_table[1 + tw] = tvals
+        t_at = last_index_fill(is_time, ramp)
 
         # Vector base x: VECT_BASE_X sets it, each VECT_12 / VECT_8 advances it by 12 / 8.
-        is_bx = typ == VECT_BASE_X
-        inc = np.where(typ == VECT_12, 12, np.where(typ == VECT_8, 8, 0)).astype(np.int64)
+        vw = np.flatnonzero((typ - VECT_BASE_X) <= VECT_8 - VECT_BASE_X)  # 0x3..0x5 words
+        vwords = w[vw]
+        vt = vwords >> 12
+        is_bx = vt == VECT_BASE_X
+        inc = np.where(vt == VECT_12, 12, np.where(vt == VECT_8, 8, 0)).astype(np.int64)
         ci = np.cumsum(inc) - inc  # advance before each word
-        bx_idx = np.flatnonzero(is_bx)
-        keys = val[bx_idx].astype(np.int64) & 0x7FF
-        keys -= ci[bx_idx]
-        bx_pol = (val[bx_idx] >> 11).astype(np.uint8)
+        keys = (vwords[is_bx] & 0x7FF).astype(np.int64) - ci[is_bx]
+        bx_pol = ((vwords[is_bx] >> 11) & 1).astype(np.uint8)
+        is_vec = ~is_bx
+        vec = vw[is_vec]
+        ok = vec >= time_ok_from
+        vec, vec_words = vec[ok], vwords[is_vec][ok]
+        vec_base = ffill_at(is_bx, keys, self.base_x, np.flatnonzero(is_vec)[ok]) + ci[is_vec][ok]
+        vec_pol = ffill_at(is_bx, bx_pol, self.vect_pol, np.flatnonzero(is_vec)[ok])
 
-        is_ev = (typ == ADDR_X) | (typ == VECT_12) | (typ == VECT_8)
-        ev = np.flatnonzero(is_ev)
-        ev = ev[ev >= time_ok_from]
-        is_y = typ == ADDR_Y
-        ys = ffill_at(is_y, (val[is_y] & 0x7FF).astype(np.uint16), self.y, ev)
-        ts = ffill_at(is_time, tvals, self.time, ev)
-        et = typ[ev]
-        ev_val = val[ev]
-        single = et == ADDR_X
-        vec = np.flatnonzero(~single)
-        vmask = ev_val[vec] & np.where(et[vec] == VECT_8, 0xFF, 0xFFF).astype(np.uint16)
-        bits = ((vmask[:, None] >> _BITS_U16) & 1).astype(bool)
-        counts = np.ones(len(ev), dtype=np.int64)
-        counts[vec] = bits.sum(axis=1)
-        starts = np.cumsum(counts) - counts
-        out = np.empty(int(counts.sum()), dtype=EVENT_DTYPE)
-        ys_all = np.repeat(ys, counts)
-        ts_all = np.repeat(ts, counts)
-        out["y"] = ys_all
-        out["t"] = ts_all
-        s_idx = np.flatnonzero(single)
-        s_pos = starts[s_idx]
-        sv = ev_val[s_idx]
-        out["x"][s_pos] = sv & 0x7FF
-        out["p"][s_pos] = sv >> 11
+        # The word of each event: ADDR_X words give one, vectors one per set mask bit.
+        counts = EVENTS_PER_WORD.take(w)
+        counts[:time_ok_from] = 0
+        word_of = np.repeat(ramp, counts)  # 1 + word index, as in the value tables
+        word0 = word_of - 1
+        out = np.empty(len(word_of), dtype=EVENT_DTYPE)
+        out["t"] = t_table.take(t_at.take(word0))
+        y_table = np.empty(n + 1, dtype=np.uint16)
+        y_table[0] = self.y
+        y_table[1:] = w & 0x7FF
+        y_at = last_index_fill(typ == ADDR_Y, ramp)
+        out["y"] = y_table.take(y_at.take(word0))
+        # ADDR_X words hold x and polarity; put the vectors' base x and polarity in their place.
+        xw = w & 0x7FF
+        pw = ((w >> 11) & 1).astype(np.uint8)
+        xw[vec] = vec_base
+        pw[vec] = vec_pol
+        x_out = xw.take(word0)
         if len(vec):
-            base_ev = ffill_at(is_bx, keys, self.base_x, ev[vec]) + ci[ev[vec]]
-            pol_v = ffill_at(is_bx, bx_pol, self.vect_pol, ev[vec])
-            rows, cols = np.nonzero(bits)
-            vcount = counts[vec]
-            rank = np.arange(len(rows)) - np.repeat(np.cumsum(vcount) - vcount, vcount)
-            pos = starts[vec][rows] + rank
-            out["x"][pos] = base_ev[rows] + cols
-            out["p"][pos] = pol_v[rows]
+            cols = expand_masks(vector_masks(vec_words), counts.take(vec))
+            vpos = np.flatnonzero((typ.take(word0) - VECT_12) <= VECT_8 - VECT_12)  # vector events
+            x_out[vpos] += cols
+        out["x"] = x_out
+        out["p"] = pw.take(word0)
 
         # Triggers.
         trig = np.flatnonzero(typ == EXT_TRIGGER)
         trig = trig[trig >= time_ok_from]
         tr = np.empty(len(trig), dtype=TRIGGER_DTYPE)
-        tr["p"] = val[trig] & 1
-        tr["id"] = (val[trig] >> 8) & 0xF
-        tr["t"] = ffill_at(is_time, tvals, self.time, trig)
+        tr["p"] = w[trig] & 1
+        tr["id"] = (w[trig] >> 8) & 0xF
+        tr["t"] = t_table.take(t_at.take(trig))
         self.triggers = tr
 
         # Carry the state into the next chunk.
@@ -164,10 +177,10 @@ class Evt3Decoder:
             self.base = int(bases[-1])
         if len(tw) and self.have_time:
             self.time = int(tvals[-1])
-        self.y = int(last_or(val[is_y], self.y) & 0x7FF)
-        if len(bx_idx):
+        self.y = int(y_table[y_at[-1]])
+        if len(keys):
             self.base_x = int(keys[-1])
             self.vect_pol = int(bx_pol[-1])
-        self.base_x = self.base_x + int(ci[-1] + inc[-1]) if len(ci) else self.base_x
-        self.base_x = int(self.base_x)
+        if len(ci):
+            self.base_x += int(ci[-1] + inc[-1])
         return out
