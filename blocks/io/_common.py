@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import EventFileError
+
 #: An external trigger edge: value (1 = rising), channel id, time in us.
 TRIGGER_DTYPE = np.dtype([("p", "u1"), ("id", "u1"), ("t", "<i8")])
 
@@ -19,3 +21,33 @@ def ffill_at(mask: np.ndarray, values: np.ndarray, init, at: np.ndarray) -> np.n
 
 def last_or(values: np.ndarray, init):
     return values[-1] if len(values) else init
+
+
+class WordSplitter:
+    """Cuts a byte stream into whole little-endian words, keeping a partial word for the
+    next chunk and the file offset of the next word (for errors)."""
+
+    def __init__(self, path, data_offset: int, dtype: str, what: str) -> None:
+        self.path, self.offset, self.dtype, self.what = path, data_offset, np.dtype(dtype), what
+        self._rest = b""
+
+    def split(self, chunk: bytes) -> tuple[np.ndarray, int]:
+        """(the whole words of the pending bytes plus ``chunk``, the offset of the first)."""
+        data = self._rest + bytes(chunk) if self._rest else chunk
+        size = self.dtype.itemsize
+        n = len(data) // size
+        self._rest = bytes(data[size * n :])
+        start = self.offset
+        self.offset += size * n
+        return np.frombuffer(data, dtype=self.dtype, count=n), start
+
+    def finish(self) -> None:
+        """The end of the data: raises if it ends inside a word."""
+        if self._rest:
+            size = self.dtype.itemsize
+            raise EventFileError(
+                self.path,
+                self.offset,
+                f"file ends inside a {8 * size}-bit {self.what} word "
+                f"({len(self._rest)} of {size} bytes)",
+            )

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..messages.events import EVENT_DTYPE
-from ._common import TRIGGER_DTYPE, ffill_at
+from ._common import TRIGGER_DTYPE, WordSplitter, ffill_at
 from .errors import EventFileError
 
 CD_OFF, CD_ON, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED = 0x0, 0x1, 0x8, 0xA, 0xE, 0xF
@@ -30,9 +30,8 @@ class Evt2Decoder:
 
     def __init__(self, path="<stream>", data_offset: int = 0, width=None, height=None) -> None:
         self.path = path
-        self.offset = data_offset
+        self._words = WordSplitter(path, data_offset, "<u4", "EVT2")
         self.width, self.height = width, height
-        self._rest = b""
         self.have_time = False
         self.time_high = 0
         self.loops = 0
@@ -40,21 +39,12 @@ class Evt2Decoder:
         self.triggers = np.zeros(0, dtype=TRIGGER_DTYPE)
 
     def decode(self, chunk: bytes) -> np.ndarray:
-        data = self._rest + bytes(chunk) if self._rest else chunk
-        n = len(data) // 4
-        self._rest = bytes(data[4 * n :])
-        w = np.frombuffer(data, dtype="<u4", count=n)
-        start = self.offset
-        self.offset += 4 * n
-        return self._decode_words(w, start)
+        """The CD events of the whole words in the pending bytes plus ``chunk``."""
+        return self._decode_words(*self._words.split(chunk))
 
     def finish(self) -> None:
-        if self._rest:
-            raise EventFileError(
-                self.path,
-                self.offset,
-                f"file ends inside a 32-bit EVT2 word ({len(self._rest)} of 4 bytes)",
-            )
+        """The end of the data: raises if it ends inside a word."""
+        self._words.finish()
 
     def _decode_words(self, w: np.ndarray, start: int) -> np.ndarray:
         typ = (w >> 28).astype(np.uint8)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..messages.events import EVENT_DTYPE
-from ._common import TRIGGER_DTYPE, ffill_at
+from ._common import TRIGGER_DTYPE, WordSplitter, ffill_at
 from .errors import EventFileError
 from .evt3_vectors import (
     EVENTS_PER_WORD,
@@ -45,9 +45,8 @@ class Evt3Decoder:
 
     def __init__(self, path="<stream>", data_offset: int = 0, width=None, height=None) -> None:
         self.path = path
-        self.offset = data_offset  # file offset of the next word
+        self._words = WordSplitter(path, data_offset, "<u2", "EVT3")
         self.width, self.height = width, height
-        self._rest = b""
         self.have_time = False
         self.time_high = 0  # last TIME_HIGH value (12 bits)
         self.loops = 0  # 2**24 us loops so far
@@ -59,23 +58,12 @@ class Evt3Decoder:
         self.triggers = np.zeros(0, dtype=TRIGGER_DTYPE)  # the last chunk's trigger edges
 
     def decode(self, chunk: bytes) -> np.ndarray:
-        """The CD events of the whole words in ``self._rest + chunk``."""
-        data = self._rest + bytes(chunk) if self._rest else chunk
-        n = len(data) // 2
-        self._rest = bytes(data[2 * n :])
-        w = np.frombuffer(data, dtype="<u2", count=n)
-        start = self.offset
-        self.offset += 2 * n
-        return self._decode_words(w, start)
+        """The CD events of the whole words in the pending bytes plus ``chunk``."""
+        return self._decode_words(*self._words.split(chunk))
 
     def finish(self) -> None:
         """The end of the data: raises if it ends inside a word."""
-        if self._rest:
-            raise EventFileError(
-                self.path,
-                self.offset,
-                f"file ends inside a 16-bit EVT3 word ({len(self._rest)} byte)",
-            )
+        self._words.finish()
 
     def _decode_words(self, w: np.ndarray, start: int) -> np.ndarray:
         n = len(w)
