@@ -32,9 +32,7 @@ Shares: a stage's total time over the latency's total (they add up to 1), and it
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -46,9 +44,8 @@ import numpy as np
 from ultrafine.runtime.graph import Graph
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.loader import GraphError, load_graph
-from ultrafine.runtime.results import host_info, versions
 from ultrafine.runtime.runner import run_graph
-from ultrafine.tools.benchkit import Targets, verdict_for, write_json
+from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
 GRAPH = Path(__file__).resolve().parent.parent / "graphs" / "sim-closed-loop.yaml"
 TARGET_P99_MS = 1.0
@@ -354,27 +351,15 @@ def report(values: dict[str, float], counts: dict, host: dict, vers: dict) -> st
 
 def main(argv: list[str]) -> int:
     """Entry point of ``ultrafine bench loop [--quick] [--json PATH]``; 0 unless a run fails."""
-    parser = argparse.ArgumentParser(prog="ultrafine bench loop", description=__doc__)
-    parser.add_argument(
-        "--quick", action="store_true", help="short runs (for tests): seconds, not minutes"
+    return run_bench(
+        argv,
+        name="loop",
+        doc=__doc__,
+        quick_help="short runs (for tests): seconds, not minutes",
+        measure=measure,
+        report=report,
+        targets=TARGETS,
+        details_key="counts",
+        extra={"graph": str(GRAPH.name), "stages": list(STAGES)},
+        errors=(RuntimeError, GraphError),
     )
-    parser.add_argument("--json", metavar="PATH", help="also write all numbers as JSON")
-    args = parser.parse_args(argv)
-    try:
-        values, counts = measure(args.quick)
-    except (RuntimeError, GraphError) as exc:
-        print(f"ultrafine: {exc}", file=sys.stderr)
-        return 1
-    host, vers = host_info(), versions()
-    print(report(values, counts, host, vers))
-    if args.json:
-        write_json(
-            args.json,
-            args.quick,
-            TARGETS,
-            values,
-            counts=counts,
-            graph=str(GRAPH.name),
-            stages=list(STAGES),
-        )
-    return 0

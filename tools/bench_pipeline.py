@@ -20,8 +20,6 @@ the system time is at least each stage's, so a share lies between 0 and 1).
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
 
 import numpy as np
@@ -36,8 +34,7 @@ from ultrafine.blocks.perception.star_tracker import StarTracker
 from ultrafine.blocks.sim.event_camera import EventCameraSim
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
 from ultrafine.runtime.harness import BlockHarness
-from ultrafine.runtime.results import host_info, versions
-from ultrafine.tools.benchkit import Targets, verdict_for, write_json
+from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
 SEQUENCE_S = 35.0  # the paper's benchmark sequence
 QUICK_S = 3.0
@@ -285,27 +282,17 @@ def report(values: dict[str, float], counts: dict, host: dict, vers: dict) -> st
 def main(argv: list[str]) -> int:
     """Entry point of ``ultrafine bench pipeline [--quick] [--json PATH]``; 0 unless a run
     fails."""
-    parser = argparse.ArgumentParser(prog="ultrafine bench pipeline", description=__doc__)
-    parser.add_argument("--quick", action="store_true", help=f"{QUICK_S:g} s sequence (for tests)")
-    parser.add_argument("--json", metavar="PATH", help="also write all numbers as JSON")
-    args = parser.parse_args(argv)
-    try:
-        values, counts = measure(args.quick)
-    except RuntimeError as exc:
-        print(f"ultrafine: {exc}", file=sys.stderr)
-        return 1
-    host, vers = host_info(), versions()
-    print(report(values, counts, host, vers))
-    if args.json:
-        write_json(
-            args.json,
-            args.quick,
-            TARGETS,
-            values,
-            counts=counts,
-            paper={
-                m: {"system_ms": s, "detection_ms": d, "median_ms": md}
-                for m, (s, d, md) in PAPER.items()
-            },
-        )
-    return 0
+    paper = {
+        m: {"system_ms": s, "detection_ms": d, "median_ms": md} for m, (s, d, md) in PAPER.items()
+    }
+    return run_bench(
+        argv,
+        name="pipeline",
+        doc=__doc__,
+        quick_help=f"{QUICK_S:g} s sequence (for tests)",
+        measure=measure,
+        report=report,
+        targets=TARGETS,
+        details_key="counts",
+        extra={"paper": paper},
+    )

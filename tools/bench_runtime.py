@@ -16,9 +16,7 @@ The sink publishes its statistics with ``self.metric``; they are read back from 
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -30,9 +28,8 @@ from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.loader import load_graph
 from ultrafine.runtime.messages import Blob
 from ultrafine.runtime.params import Param
-from ultrafine.runtime.results import host_info, versions
 from ultrafine.runtime.runner import run_graph
-from ultrafine.tools.benchkit import Targets, verdict_for, write_json
+from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
 STAMPS = ("perf_counter_ns", "monotonic_ns")
 MB = 1_000_000
@@ -204,18 +201,18 @@ def report(values: dict[str, float], counts: dict[str, int], host: dict, vers: d
 
 def main(argv: list[str]) -> int:
     """Entry point of ``ultrafine bench runtime [--quick] [--json PATH]``; 0 unless a run fails."""
-    parser = argparse.ArgumentParser(prog="ultrafine bench runtime", description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="small counts (for tests)")
-    parser.add_argument("--json", metavar="PATH", help="also write all numbers as JSON")
-    args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="ultrafine-bench-") as tmp:
-        try:
-            values, counts = measure(args.quick, Path(tmp))
-        except RuntimeError as exc:
-            print(f"ultrafine: {exc}", file=sys.stderr)
-            return 1
-    host, vers = host_info(), versions()
-    print(report(values, counts, host, vers))
-    if args.json:
-        write_json(args.json, args.quick, TARGETS, values, counts=counts)
-    return 0
+
+    def measure_in_tmp(quick: bool):
+        with tempfile.TemporaryDirectory(prefix="ultrafine-bench-") as tmp:
+            return measure(quick, Path(tmp))
+
+    return run_bench(
+        argv,
+        name="runtime",
+        doc=__doc__,
+        quick_help="small counts (for tests)",
+        measure=measure_in_tmp,
+        report=report,
+        targets=TARGETS,
+        details_key="counts",
+    )

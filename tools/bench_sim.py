@@ -15,10 +15,8 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -26,9 +24,8 @@ from pathlib import Path
 from ultrafine.blocks.sim.event_camera import EventCameraSim
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.loader import load_graph
-from ultrafine.runtime.results import host_info, versions
 from ultrafine.runtime.runner import run_graph
-from ultrafine.tools.benchkit import Targets, verdict_for, write_json
+from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
 GRAPH = Path(__file__).resolve().parent.parent / "graphs" / "sim-events.yaml"
 NOISE_SHOT_HZ = 20.0  # per pixel: 18 million noise events per second of graph time
@@ -136,18 +133,18 @@ def report(values: dict[str, float], tables: dict, host: dict, vers: dict) -> st
 
 def main(argv: list[str]) -> int:
     """Entry point of ``ultrafine bench sim [--quick] [--json PATH]``; 0 unless a run fails."""
-    parser = argparse.ArgumentParser(prog="ultrafine bench sim", description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="short runs (for tests)")
-    parser.add_argument("--json", metavar="PATH", help="also write all numbers as JSON")
-    args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="ultrafine-bench-sim-") as tmp:
-        try:
-            values, tables = measure(args.quick, Path(tmp))
-        except RuntimeError as exc:
-            print(f"ultrafine: {exc}", file=sys.stderr)
-            return 1
-    host, vers = host_info(), versions()
-    print(report(values, tables, host, vers))
-    if args.json:
-        write_json(args.json, args.quick, TARGETS, values, scaling=tables)
-    return 0
+
+    def measure_in_tmp(quick: bool):
+        with tempfile.TemporaryDirectory(prefix="ultrafine-bench-sim-") as tmp:
+            return measure(quick, Path(tmp))
+
+    return run_bench(
+        argv,
+        name="sim",
+        doc=__doc__,
+        quick_help="short runs (for tests)",
+        measure=measure_in_tmp,
+        report=report,
+        targets=TARGETS,
+        details_key="scaling",
+    )

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -41,3 +43,35 @@ def write_json(
         "verdicts": {k: verdict(k, values[k]) for k in targets if k in values},
     }
     Path(path).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+
+
+def run_bench(
+    argv: list[str],
+    *,
+    name: str,
+    doc: str | None,
+    quick_help: str,
+    measure: Callable[[bool], tuple[dict[str, float], Any]],
+    report: Callable[[dict[str, float], Any, dict, dict], str],
+    targets: Targets,
+    details_key: str,
+    extra: dict[str, Any] | None = None,
+    errors: tuple[type[BaseException], ...] = (RuntimeError,),
+) -> int:
+    """The ``ultrafine bench NAME [--quick] [--json PATH]`` entry point every benchmark has:
+    measure, print the report, optionally write the JSON; 1 if a run fails, else 0."""
+    parser = argparse.ArgumentParser(prog=f"ultrafine bench {name}", description=doc)
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    parser.add_argument("--json", metavar="PATH", help="also write all numbers as JSON")
+    args = parser.parse_args(argv)
+    try:
+        values, details = measure(args.quick)
+    except errors as exc:
+        print(f"ultrafine: {exc}", file=sys.stderr)
+        return 1
+    print(report(values, details, host_info(), versions()))
+    if args.json:
+        write_json(
+            args.json, args.quick, targets, values, **{details_key: details}, **(extra or {})
+        )
+    return 0
