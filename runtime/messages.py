@@ -59,6 +59,19 @@ def known_message_types() -> dict[str, type[Message]]:
     return dict(_REGISTRY)
 
 
+def take_rows(msg: Message, keep: Any) -> Message:
+    """A copy of ``msg`` with every numpy array field indexed by ``keep`` (a boolean mask or
+    index array): the rows of a table-like message (an event frame, a star list)."""
+    import numpy as np
+
+    rows = {
+        f.name: value[keep]
+        for f in dataclasses.fields(msg)
+        if isinstance(value := getattr(msg, f.name), np.ndarray)
+    }
+    return dataclasses.replace(msg, **rows)
+
+
 def message(cls: type) -> type:
     """Decorator for message classes: a frozen, keyword-only dataclass."""
     return dataclasses.dataclass(frozen=True, kw_only=True)(cls)

@@ -41,19 +41,3 @@ def frame_of(
         on_count=on.astype(np.uint32),
         t_mean_us=t_sum / count,
     )
-
-
-def subset(frame: EventFrame, keep: np.ndarray, t_us: int | None = None) -> EventFrame:
-    """The frame with only the pixels where ``keep`` (a boolean mask or index array)."""
-    return EventFrame(
-        t_us=frame.t_us if t_us is None else t_us,
-        t_start_us=frame.t_start_us,
-        t_end_us=frame.t_end_us,
-        width=frame.width,
-        height=frame.height,
-        x=frame.x[keep],
-        y=frame.y[keep],
-        count=frame.count[keep],
-        on_count=frame.on_count[keep],
-        t_mean_us=frame.t_mean_us[keep],
-    )

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ultrafine.blocks.messages.perception import EventFrame
-from ultrafine.blocks.perception.frames import subset
 from ultrafine.runtime.block import Block, Input, Output, on
+from ultrafine.runtime.messages import take_rows
 from ultrafine.runtime.params import Param
 
 _NB_DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1])  # the 8 neighbours of a pixel
@@ -60,7 +60,7 @@ class HotPixelFilter(Block):
         if was_hot.any():  # hysteresis: free a pixel once it has calmed down
             calm = was_hot & (rate < 0.5 * self.min_rate_hz)
             self._hot[idx[calm]] = False
-        self.out.publish(subset(f, ~self._hot[idx]))
+        self.out.publish(take_rows(f, ~self._hot[idx]))
 
     def _judge(self, idx: np.ndarray, rate: np.ndarray, f: EventFrame, t: int) -> None:
         w = f.width

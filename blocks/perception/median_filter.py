@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ultrafine.blocks.messages.perception import EventFrame
-from ultrafine.blocks.perception.frames import subset
 from ultrafine.blocks.perception.neighbours import PixelGrid
 from ultrafine.runtime.block import Block, Input, Output, on
+from ultrafine.runtime.messages import take_rows
 from ultrafine.runtime.params import Param
 
 
@@ -61,7 +61,7 @@ class MedianFilter(Block):
             fill = cand[g.neighbourhood_sum(cand) >= majority]
         finally:
             g.clear(active)
-        out = subset(f, keep)
+        out = take_rows(f, keep)
         if fill.size == 0:
             return out
         fx, fy = g.unflat(fill)
@@ -82,7 +82,7 @@ class MedianFilter(Block):
                 ndimage.median_filter(cp.asarray(img), size=self.ksize, mode="constant")
             )
         keep = med[f.y, f.x] > 0
-        out = subset(f, keep)
+        out = take_rows(f, keep)
         on_y, on_x = np.nonzero(med & (img == 0))
         return _with_pixels(out, on_x, on_y) if on_x.size else out
 

@@ -7,6 +7,7 @@ import numpy as np
 from ultrafine.blocks.messages.perception import StarList, TranslationEstimate
 from ultrafine.blocks.perception.matching import best_translation
 from ultrafine.runtime.block import Block, Input, Output, on
+from ultrafine.runtime.messages import take_rows
 from ultrafine.runtime.params import Param
 
 
@@ -72,7 +73,7 @@ class StarTracker(Block):
         self.windows += 1
         if len(s) > self.max_stars:  # the brightest: a smeared or flashing window makes many
             keep = np.sort(np.argsort(-s.weight, kind="stable")[: self.max_stars])
-            s = _subset(s, keep)
+            s = take_rows(s, keep)
         det = np.column_stack([s.x_px, s.y_px]) if len(s) else np.zeros((0, 2))
         if self.state == "acquiring":
             self._acquire(s, det)
@@ -212,19 +213,3 @@ class StarTracker(Block):
 
     def stop(self) -> None:
         self.metric(f"{self.name}_reacquisitions", self.reacquired)
-
-
-def _subset(s: StarList, keep: np.ndarray) -> StarList:
-    return StarList(
-        t_us=s.t_us,
-        t_start_us=s.t_start_us,
-        t_end_us=s.t_end_us,
-        x_px=s.x_px[keep],
-        y_px=s.y_px[keep],
-        weight=s.weight[keep],
-        n_pixels=s.n_pixels[keep],
-        sigma_major_px=s.sigma_major_px[keep],
-        sigma_minor_px=s.sigma_minor_px[keep],
-        t_mean_us=s.t_mean_us[keep],
-        rejected=s.rejected,
-    )
