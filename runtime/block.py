@@ -152,6 +152,9 @@ class Block:
     PARAMS: dict[str, Param] = {}
     HANDLERS: dict[str, str] = {}  # input name -> method name
     TIMERS: dict[str, float | str] = {}  # method name -> rate in Hz, or a param name
+    #: True for a block that ends the run itself (a file source at the end of its file):
+    #: a virtual-time graph with one needs no duration
+    ENDS_RUN: bool = False
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

@@ -228,7 +228,8 @@ def load_graph(
             f"{', '.join(sorted(processes))}: use clock: realtime for several processes",
         )
     timed = [b.name for b in blocks.values() if b.cls.TIMERS]
-    if clock == "virtual" and duration is None and timed:
+    ends = any(b.cls.ENDS_RUN for b in blocks.values())  # a file source stops at its end
+    if clock == "virtual" and duration is None and timed and not ends:
         ld.error(
             doc.line("duration_s") if "duration_s" in doc else 1,
             f"blocks {', '.join(timed)} run timers, so a virtual-time run would never end: "
