@@ -55,6 +55,7 @@ def _load(args: argparse.Namespace):
             _parse_sets(getattr(args, "set", None) or []),
             seed=getattr(args, "seed", None),
             extra_expose=getattr(args, "expose", None) or [],
+            extra_record=getattr(args, "record", None) or [],
             duration_s=getattr(args, "duration", None),
         )
     except GraphError as exc:
@@ -158,6 +159,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="BLOCK.PORT",
         help="also publish this output on zenoh for outside subscribers ('all': every output)",
+    )
+    p.add_argument(
+        "--record",
+        action="append",
+        default=[],
+        metavar="BLOCK.PORT",
+        help="record this output to recording.mcap in the run folder ('all': every output)",
     )
     p.set_defaults(fn=cmd_run)
 

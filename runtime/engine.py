@@ -47,6 +47,12 @@ class RunContext:
     def request_stop(self, reason: str) -> None:
         self._engine.scheduler.request_stop(reason)
 
+    def call_at(self, block_name: str, t_us: int, fn: Any) -> None:
+        """Run ``fn(t_us)`` at graph time ``t_us`` as work of block ``block_name`` (timed,
+        failures reported like a handler's): for sources that emit at recorded times."""
+        engine = self._engine
+        engine.scheduler.call_at(t_us, engine._timed(block_name, "scheduled", fn), t_us)
+
     def warn(self, message: str) -> None:
         print(f"ultrafine: warning: {message}", file=sys.stderr)
         self._engine.warnings.append(message)
@@ -95,6 +101,11 @@ class ProcessEngine:
         if self.failures:
             raise BlockFailure(self.failures[0])
         self._wire()
+        self.recorder = None
+        if graph.record is not None and len(graph.processes) == 1:  # else: the supervisor's
+            from .recording import attach_recorder  # mcap is loaded only for recorded runs
+
+            self.recorder = attach_recorder(graph, self.blocks, self.clock, self.out_dir)
 
     # ---- wiring -------------------------------------------------------------------------
     def _wire(self) -> None:
@@ -235,6 +246,8 @@ class ProcessEngine:
         self.scheduler.stop_reason = self.scheduler.stop_reason or "stopped"
         for name, block in self.blocks.items():
             self._guard(name, "stop", block.stop)
+        if getattr(self, "recorder", None) is not None:
+            self.recorder.close()  # after stop: what blocks publish while stopping is kept
 
     def _watch(self) -> None:
         reported = None

@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .block import Block
+
+if TYPE_CHECKING:
+    from .graph_record import RecordSpec
 
 DEFAULT_PROCESS = "main"
 DEFAULT_QUEUE_CAPACITY = 10_000
@@ -85,6 +88,7 @@ class Graph:
     namespace: str
     overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
     expose: list[tuple[str, str]] = dataclasses.field(default_factory=list)
+    record: RecordSpec | None = None  # output ports written to an MCAP recording
 
     @property
     def needs_transport(self) -> bool:
@@ -105,6 +109,7 @@ class Graph:
             "overrides": self.overrides,
             "namespace": self.namespace,
             "expose": [f"{b}.{p}" for b, p in self.expose],
+            "record": self.record.to_json() if self.record else None,
             "blocks": [
                 {"name": b.name, "type": b.type, "process": b.process, "params": b.params}
                 for b in self.blocks.values()

@@ -27,6 +27,7 @@ from . import registry
 from .graph import DEFAULT_PROCESS, BlockSpec, EdgeSpec, Graph, ProcessSpec
 from .graph_edges import load_edges, resolve_port
 from .graph_problems import GraphError, Problem, suggest
+from .graph_record import load_record
 from .graph_vars import load_vars, substitute
 from .graphcheck import algebraic_loops
 from .params import ParamError
@@ -43,6 +44,7 @@ TOP_KEYS = (
     "processes",
     "namespace",
     "expose",
+    "record",
     "description",
 )
 BLOCK_KEYS = ("name", "type", "params", "process", "doc")
@@ -156,11 +158,13 @@ def load_graph(
     duration_s: float | None = None,
     text: str | None = None,
     extra_expose: list[str] | None = None,
+    extra_record: list[str] | None = None,
 ) -> Graph:
     """Load and validate a graph file; raise GraphError listing every problem.
 
     ``overrides`` maps var names, or ``block.param``, to values (from ``--set``);
-    ``extra_expose`` adds output ports (``block.port`` or ``all``) to publish on zenoh.
+    ``extra_expose`` adds output ports (``block.port`` or ``all``) to publish on zenoh;
+    ``extra_record`` adds output ports to the MCAP recording (docs/recording.md).
     """
     path = Path(path)
     overrides = dict(overrides or {})
@@ -221,6 +225,9 @@ def load_graph(
         )
     processes = _load_processes(ld, doc, blocks)
     expose = _load_expose(ld, doc, blocks, extra_expose or [])
+    record = load_record(ld, doc, blocks, extra_record or [])
+    if record is not None and len(processes) > 1:  # the supervisor records them over zenoh
+        expose = list(dict.fromkeys(expose + record.ports))
     if clock == "virtual" and len(processes) > 1:
         ld.error(
             doc.line("clock"),
@@ -251,6 +258,7 @@ def load_graph(
         namespace=str(top["namespace"] or name),
         overrides=overrides,
         expose=expose,
+        record=record,
     )
 
 
