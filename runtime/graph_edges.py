@@ -34,7 +34,9 @@ def load_edges(ld, node: Any, blocks: dict[str, BlockSpec]) -> list[EdgeSpec]:
                 ld.wired_inputs.add(dst)  # even if the edge is bad: no second error
             if src is None or dst is None or policy is None:
                 continue
-            out_t = blocks[src[0]].cls.OUTPUTS[src[1]].type
+            out_t = output_type(ld, blocks[src[0]], src[1])
+            if out_t is None:
+                continue
             in_t = blocks[dst[0]].cls.INPUTS[dst[1]].type
             if not issubclass(out_t, in_t):
                 ld.error(
@@ -45,6 +47,19 @@ def load_edges(ld, node: Any, blocks: dict[str, BlockSpec]) -> list[EdgeSpec]:
                 continue
             edges.append(EdgeSpec(src[0], src[1], dst[0], dst[1], line=line, **policy))
     return edges
+
+
+def output_type(ld, block: BlockSpec, port: str) -> type | None:
+    """The message type of an output; a block whose output type depends on its parameters
+    (a recording's replay) says so with a classmethod ``output_type(params, port)``."""
+    hook = getattr(block.cls, "output_type", None)
+    if hook is None:
+        return block.cls.OUTPUTS[port].type
+    try:
+        return hook(block.params, port)
+    except ValueError as exc:  # ParamError, or a file that cannot tell
+        ld.error(block.line, f"block {block.name!r}: {exc}")
+        return None
 
 
 def resolve_port(ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int):

@@ -1,0 +1,1 @@
+"""Replaying MCAP recordings (docs/recording.md) into a graph."""
