@@ -44,7 +44,7 @@ class EventFileSource(Block):
 
     events = Output(EventPacket, doc="the events of each packet period, sorted by time")
     truth = Output(PointingTruth, doc="ground-truth samples from truth_csv (none without)")
-    path = Param(type=str, doc="event file to play (RAW EVT3/EVT2 and what open_events reads)")
+    path = Param(None, type=str, doc="event file to play (RAW EVT3/EVT2, what open_events reads)")
     truth_csv = Param(None, type=str, doc="ground truth t_us,x_px,y_px; empty or null: none")
     packet_hz = Param(100.0, doc="packets per graph second", unit="Hz", gt=0, max=100_000)
     speed = Param(
