@@ -16,7 +16,9 @@ class OpenLoopEvaluation(Block):
 
     Metrics: ``rmse_arcsec`` (radial RMS of the error), ``rmse_x_arcsec``, ``rmse_y_arcsec``,
     ``max_error_arcsec``, ``tracked_fraction`` (valid estimates / windows), ``batches``.
-    Writes ``trajectory.csv``: ``t_us,est_x_px,est_y_px,true_x_px,true_y_px``.
+    ``scored`` (estimates with truth at their time). Writes ``trajectory.csv``:
+    ``t_us,est_x_px,est_y_px,true_x_px,true_y_px``, one row per valid estimate, the truth
+    ``nan`` where there is none (a recording without ground truth).
     """
 
     estimate = Input(TranslationEstimate, doc="tracker or filter output")
@@ -77,15 +79,14 @@ class OpenLoopEvaluation(Block):
         self.batches += 1
         if not e.valid:
             return
+        self.valid += 1
         if self._origin is None or self._origin[0] != e.origin_t_us:
             at = self._origin_of(e)
-            if at is None:
-                return
-            self._origin = (e.origin_t_us, *at)
-        now = self._truth_at(e.t_us)
-        if now is None:
+            self._origin = None if at is None else (e.origin_t_us, *at)
+        now = None if self._origin is None else self._truth_at(e.t_us)
+        if now is None:  # no truth here (a recording without one): the estimate alone
+            self.rows.append((e.t_us, e.x_px, e.y_px, np.nan, np.nan))
             return
-        self.valid += 1
         self.rows.append(
             (e.t_us, e.x_px, e.y_px, now[0] - self._origin[1], now[1] - self._origin[2])
         )
@@ -98,9 +99,11 @@ class OpenLoopEvaluation(Block):
                 f.write(f"{t},{ex:.6f},{ey:.6f},{tx:.6f},{ty:.6f}\n")
         self.metric("batches", self.batches)
         self.metric("tracked_fraction", self.valid / self.batches if self.batches else 0.0)
-        if not self.rows:  # no error to report (metrics.json stays valid JSON: no NaN)
+        a = np.asarray(self.rows).reshape(-1, 5)
+        a = a[np.isfinite(a[:, 3])]
+        self.metric("scored", len(a))
+        if not len(a):  # no error to report (metrics.json stays valid JSON: no NaN)
             return
-        a = np.asarray(self.rows)
         ex = (a[:, 1] - a[:, 3]) * self.ifov_arcsec
         ey = (a[:, 2] - a[:, 4]) * self.ifov_arcsec
         self.metric("rmse_x_arcsec", float(np.sqrt(np.mean(ex**2))))
