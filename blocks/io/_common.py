@@ -19,6 +19,23 @@ def ffill_at(mask: np.ndarray, values: np.ndarray, init, at: np.ndarray) -> np.n
     return ext[np.cumsum(mask)[at]]
 
 
+def check_geometry(path, x, y, width, height, offset_of) -> None:
+    """Raises if an event lies outside the header's ``width`` x ``height`` (when given).
+
+    ``offset_of(i)`` is the file offset of the word that made event ``i``.
+    """
+    if width is None or height is None or not len(x):
+        return
+    if int(x.max()) < width and int(y.max()) < height:
+        return
+    i = int(np.argmax((x >= width) | (y >= height)))
+    raise EventFileError(
+        path,
+        int(offset_of(i)),
+        f"event at x={int(x[i])}, y={int(y[i])} outside the header's geometry {width}x{height}",
+    )
+
+
 def last_or(values: np.ndarray, init):
     return values[-1] if len(values) else init
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..messages.events import EVENT_DTYPE
-from ._common import TRIGGER_DTYPE, WordSplitter, ffill_at
+from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at
 from .errors import EventFileError
 
 CD_OFF, CD_ON, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED = 0x0, 0x1, 0x8, 0xA, 0xE, 0xF
@@ -72,8 +72,9 @@ class Evt2Decoder:
         ev = ev[ev >= ok_from]
         we = w[ev]
         out = np.empty(len(ev), dtype=EVENT_DTYPE)
-        out["x"] = (we >> 11) & 0x7FF
-        out["y"] = we & 0x7FF
+        x, y = (we >> 11) & 0x7FF, we & 0x7FF
+        check_geometry(self.path, x, y, self.width, self.height, lambda i: start + 4 * int(ev[i]))
+        out["x"], out["y"] = x, y
         out["p"] = typ[ev]
         out["t"] = ffill_at(is_th, bases, self.base, ev) + ((we >> 22) & 0x3F)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..messages.events import EVENT_DTYPE
-from ._common import TRIGGER_DTYPE, WordSplitter, ffill_at
+from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at
 from .errors import EventFileError
 from .evt3_vectors import (
     EVENTS_PER_WORD,
@@ -134,7 +134,8 @@ class Evt3Decoder:
         y_table[0] = self.y
         y_table[1:] = w & 0x7FF
         y_at = last_index_fill(typ == ADDR_Y, ramp)
-        out["y"] = y_table.take(y_at.take(word0))
+        y_out = y_table.take(y_at.take(word0))
+        out["y"] = y_out
         # ADDR_X words hold x and polarity; put the vectors' base x and polarity in their place.
         xw = w & 0x7FF
         pw = ((w >> 11) & 1).astype(np.uint8)
@@ -145,6 +146,9 @@ class Evt3Decoder:
             cols = expand_masks(vector_masks(vec_words), counts.take(vec))
             vpos = np.flatnonzero((typ.take(word0) - VECT_12) <= VECT_8 - VECT_12)  # vector events
             x_out[vpos] += cols
+        check_geometry(
+            self.path, x_out, y_out, self.width, self.height, lambda i: start + 2 * int(word0[i])
+        )
         out["x"] = x_out
         out["p"] = pw.take(word0)
 

@@ -26,7 +26,14 @@ _GEOMETRY_BY_NAME = (
     ("genx320", (320, 320)),
 )
 
-_FORMATS = {"evt3": "EVT3", "evt3.0": "EVT3", "evt2": "EVT2", "evt2.0": "EVT2", "evt21": "EVT21"}
+_FORMATS = {
+    "evt3": "EVT3",
+    "evt3.0": "EVT3",
+    "evt2": "EVT2",
+    "evt2.0": "EVT2",
+    "evt21": "EVT21",
+    "evt2.1": "EVT21",
+}
 
 
 @dataclass
@@ -38,6 +45,7 @@ class RawHeader:
     height: int | None = None
     size: int = 0  # header bytes; the data starts at this offset
     fields: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)  # the format line's other "key=value" parts
 
 
 def _norm_format(text: str) -> str | None:
@@ -67,6 +75,8 @@ def parse_header_lines(lines: list[str]) -> RawHeader:
                     head.width = int(num)
                 elif name.strip().lower() == "height" and num.strip().isdigit():
                     head.height = int(num)
+                elif name.strip():
+                    head.options[name.strip().lower()] = num.strip()
         elif low == "geometry":
             m = re.fullmatch(r"(\d+)\s*x\s*(\d+)", value)
             if m:

@@ -1,107 +1,138 @@
-"""Open an event file and iterate over its events chunk by chunk, in bounded memory."""
+"""Open an event file of any known format and iterate over its events chunk by chunk.
+
+``FORMATS`` is the dispatch table: each entry names a format, the suffixes it owns, the magic
+bytes its files start with, and its opener (``"module:function"``, imported only when used, so
+a format whose optional dependency is missing still gives a clear error). A file's suffix picks
+the entry; magic bytes that contradict the suffix are a clear error, and a file with an unknown
+suffix is recognised by its magic bytes alone.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import importlib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import EventFileError
-from .evt2 import Evt2Decoder
-from .evt3 import Evt3Decoder
-from .raw_header import RawHeader, read_raw_header
+from .file_reader import EventFileReader
+from .raw_header import read_raw_header
+from .raw_reader import DEFAULT_CHUNK_BYTES, RawReader
 
-DEFAULT_CHUNK_BYTES = 1 << 20
-DECODERS = {"EVT3": Evt3Decoder, "EVT2": Evt2Decoder}
+#: Decoded events per chunk for formats read in events rather than bytes: about as much
+#: memory as a RAW chunk of ``chunk_bytes`` decodes to.
+EVENTS_PER_CHUNK_BYTE = 0.5
 
 
-class EventFileReader:
-    """An iterator over a RAW file's CD events: one EVENT_DTYPE array per chunk read.
+@dataclass(frozen=True)
+class Format:
+    """One readable format. ``chunk`` is what the opener's second argument counts: 'bytes',
+    'events' or 'lines'."""
 
-    ``format``, ``width`` and ``height`` come from the header; ``triggers`` holds the external
-    trigger edges of the chunk last yielded. Chunks may give empty arrays.
-    """
+    name: str
+    suffixes: tuple[str, ...]
+    magic: bytes | None
+    opener: str
+    chunk: str = "bytes"
 
-    def __init__(self, path, chunk_bytes: int = DEFAULT_CHUNK_BYTES) -> None:
-        self.path = Path(path)
-        if chunk_bytes < 1:
-            raise ValueError("chunk_bytes must be at least 1")
-        self.chunk_bytes = int(chunk_bytes)
-        try:
-            self._f = open(self.path, "rb")  # noqa: SIM115 - closed when iteration ends
-        except OSError as exc:
-            raise EventFileError(self.path, None, f"cannot open: {exc.strerror}") from exc
-        try:
-            self.header: RawHeader = self._read_header()
-            self.format = self.header.format
-            self.width, self.height = self.header.width, self.header.height
-            self._decoder = DECODERS[self.format](
-                self.path, self.header.size, self.width, self.height
-            )
-        except BaseException:
-            self._f.close()
-            raise
-        self._done = False
 
-    def _read_header(self) -> RawHeader:
-        suffix = self.path.suffix.lower()
-        if suffix in (".dat", ".aedat4", ".aedat", ".hdf5", ".h5"):
-            raise EventFileError(self.path, None, f"unsupported event file format '{suffix}'")
-        first = self._f.read(1)
-        self._f.seek(0)
-        if first != b"%":
+FORMATS = [
+    Format("RAW", (".raw",), b"%", "ultrafine.blocks.io.raw_reader:RawReader"),
+    Format("DAT", (".dat",), b"%", "ultrafine.blocks.io.dat:DatReader"),
+    Format("NPY", (".npy",), b"\x93NUMPY", "ultrafine.blocks.io.npy_reader:NpyReader", "events"),
+    Format("NPZ", (".npz",), b"PK", "ultrafine.blocks.io.npy_reader:NpzReader", "events"),
+    Format("CSV", (".csv",), None, "ultrafine.blocks.io.csv_reader:CsvReader", "lines"),
+    Format(
+        "HDF5",
+        (".hdf5", ".h5"),
+        b"\x89HDF\r\n\x1a\n",
+        "ultrafine.blocks.io.hdf5:open_hdf5",
+        "events",
+    ),
+    Format(
+        "AEDAT4", (".aedat4",), b"#!AER-DAT4", "ultrafine.blocks.io.aedat4:open_aedat4", "events"
+    ),
+]
+
+
+def _by_magic(head: bytes) -> Format | None:
+    """The binary format whose magic ``head`` starts with (``%``-headed files excluded)."""
+    for fmt in FORMATS:
+        if fmt.magic and fmt.magic != b"%" and head.startswith(fmt.magic):
+            return fmt
+    return None
+
+
+def _percent_format(path: Path) -> Format:
+    """RAW or DAT for a ``%``-headed file of unknown suffix, by what its header says."""
+    with open(path, "rb") as f:
+        head = read_raw_header(f, path)
+    name = "RAW" if head.format else "DAT"
+    return next(f for f in FORMATS if f.name == name)
+
+
+def detect_format(path) -> Format:
+    """The format entry for ``path``: by suffix, checked against the magic bytes."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(16)
+    except OSError as exc:
+        raise EventFileError(path, None, f"cannot open: {exc.strerror}") from exc
+    suffix = path.suffix.lower()
+    by_suffix = next((f for f in FORMATS if suffix in f.suffixes), None)
+    by_magic = _by_magic(head)
+    if by_suffix is not None:
+        if by_magic is not None and by_magic is not by_suffix:
             raise EventFileError(
-                self.path, 0, "unknown format: no Prophesee RAW '%' header at the start"
+                path, 0, f"wrong extension: the content is {by_magic.name}, not {by_suffix.name}"
             )
-        head = read_raw_header(self._f, self.path)
-        if head.format not in DECODERS:
-            what = f"'{head.format}'" if head.format else "none given in the header"
-            raise EventFileError(
-                self.path, None, f"unsupported RAW event format {what} (EVT3 and EVT2 are)"
-            )
-        return head
+        return by_suffix
+    if by_magic is not None:
+        return by_magic
+    if head.startswith(b"%"):
+        return _percent_format(path)
+    known = ", ".join(s for f in FORMATS for s in f.suffixes)
+    raise EventFileError(
+        path, None, f"unknown event file format '{suffix or '(no suffix)'}' (known: {known})"
+    )
 
-    @property
-    def triggers(self) -> np.ndarray:
-        return self._decoder.triggers
 
-    def __iter__(self) -> Iterator[np.ndarray]:
-        return self
-
-    def __next__(self) -> np.ndarray:
-        if self._done:
-            raise StopIteration
-        chunk = self._f.read(self.chunk_bytes)
-        if not chunk:
-            self.close()
-            self._decoder.finish()
-            raise StopIteration
-        try:
-            return self._decoder.decode(chunk)
-        except BaseException:
-            self.close()
-            raise
-
-    def close(self) -> None:
-        self._done = True
-        self._f.close()
-
-    def __enter__(self) -> EventFileReader:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+def _opener(fmt: Format, path: Path):
+    module, _, name = fmt.opener.partition(":")
+    try:
+        return getattr(importlib.import_module(module), name)
+    except ImportError as exc:
+        raise EventFileError(
+            path, None, f"cannot read {fmt.name} files here: {exc} (a missing optional package?)"
+        ) from exc
+    except AttributeError as exc:
+        raise EventFileError(path, None, f"no {fmt.name} reader available ({exc})") from exc
 
 
 def open_events(path, chunk_bytes: int = DEFAULT_CHUNK_BYTES) -> EventFileReader:
-    """An iterator of event arrays (EVENT_DTYPE) from ``path``, chosen by its header."""
-    return EventFileReader(path, chunk_bytes)
+    """An iterator of event arrays (EVENT_DTYPE) from ``path``, format by suffix and content.
+
+    It has ``format``, ``width``, ``height``, ``triggers``, ``close()`` and is a context
+    manager. ``chunk_bytes`` bounds each read (formats read in events or lines use a count
+    giving about the same memory).
+    """
+    if chunk_bytes < 1:
+        raise ValueError("chunk_bytes must be at least 1")
+    path = Path(path)
+    fmt = detect_format(path)
+    size = chunk_bytes if fmt.chunk == "bytes" else max(1, int(chunk_bytes * EVENTS_PER_CHUNK_BYTE))
+    return _opener(fmt, path)(path, size)
 
 
 def read_all(path, chunk_bytes: int = DEFAULT_CHUNK_BYTES) -> np.ndarray:
     """All of a file's events in one array (for small files and tests)."""
     from ..messages.events import EVENT_DTYPE
 
-    parts = list(open_events(path, chunk_bytes))
+    with open_events(path, chunk_bytes) as reader:
+        parts = list(reader)
     return np.concatenate(parts) if parts else np.zeros(0, dtype=EVENT_DTYPE)
+
+
+__all__ = ["FORMATS", "EventFileReader", "Format", "RawReader", "detect_format", "open_events"]

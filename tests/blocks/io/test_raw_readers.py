@@ -133,8 +133,8 @@ def test_garbage_is_a_clear_error(tmp_path):
 
 
 def test_unknown_format_is_a_clear_error(tmp_path):
-    p = _write(tmp_path, "f.raw", b"% format EVT21;width=1280;height=720\n% end\n\x00\x00")
-    with pytest.raises(EventFileError, match="EVT21"):
+    p = _write(tmp_path, "f.raw", b"% format EVT4;width=1280;height=720\n% end\n\x00\x00")
+    with pytest.raises(EventFileError, match="EVT4"):
         open_events(p)
     with pytest.raises(EventFileError, match="n.raw"):
         open_events(_write(tmp_path, "n.raw", b"% Date today\n% end\n"))
