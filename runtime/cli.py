@@ -121,6 +121,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
+    if args.file.lower().endswith(".mcap"):  # a recording (docs/recording.md)
+        from .recording_inspect import main as inspect_recording
+        from .recording_read import RecordingError
+
+        try:
+            print(inspect_recording(args.file, as_json=args.json), end="")
+        except RecordingError as exc:
+            return _usage_error(str(exc))
+        return 0
     from ultrafine.blocks.io import EventFileError
     from ultrafine.blocks.io.inspect import main as inspect_main
 
@@ -187,8 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own options")
     p.set_defaults(fn=cmd_bench)
 
-    p = sub.add_parser("inspect", help="summarise an event file (format, geometry, events)")
-    p.add_argument("file", help="event file (Prophesee RAW: EVT 3.0 or EVT 2.0)")
+    p = sub.add_parser("inspect", help="summarise an event file or an MCAP recording")
+    p.add_argument("file", help="event file (Prophesee RAW: EVT 3.0 or EVT 2.0) or .mcap recording")
     p.add_argument("--json", action="store_true")
     p.set_defaults(fn=cmd_inspect)
     return parser

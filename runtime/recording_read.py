@@ -1,9 +1,9 @@
 """Reading MCAP recordings, complete or cut short (a killed recorder leaves no footer).
 
 :func:`scan` walks the top-level records (opcode, length) to find the end of the last
-complete one without decoding anything; :func:`read_messages` then reads that prefix
-sequentially with the ``mcap`` package's stream reader (chunk CRCs checked), so a file
-without summary or footer is read up to its last complete chunk.
+complete one without decoding anything; :func:`read_messages` reads those records one by
+one with the ``mcap`` package's stream reader (chunk CRCs checked), so a file without
+summary or footer is read up to its last complete chunk.
 """
 
 from __future__ import annotations
@@ -50,68 +50,69 @@ class Recorded:
     encoding: str
 
 
+def _open(path: Path) -> Any:
+    try:
+        f = open(path, "rb")  # noqa: SIM115 - the callers close it
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot read: {exc.strerror}") from None
+    magic = f.read(len(MAGIC))
+    if magic != MAGIC:
+        f.close()
+        raise RecordingError(
+            f"{path}: byte 0: not an MCAP file (expected magic {MAGIC!r}, found {magic!r})"
+        )
+    return f
+
+
+def _spans(f: Any, size: int) -> Iterator[tuple[int, int, int]]:
+    """(offset, opcode, end) of each complete top-level record, up to the footer."""
+    pos = len(MAGIC)
+    while pos + _RECORD.size <= size:
+        f.seek(pos)
+        opcode, length = _RECORD.unpack(f.read(_RECORD.size))
+        end = pos + _RECORD.size + length
+        if end > size:
+            return  # the record being written when the recorder died
+        yield pos, opcode, end
+        if opcode == _FOOTER_OPCODE:
+            return
+        pos = end
+
+
 def scan(path: str | Path) -> Scan:
     """Find the complete records of ``path`` (RecordingError if it is not MCAP at all)."""
     path = Path(path)
-    try:
-        f = open(path, "rb")  # noqa: SIM115 - closed below
-    except OSError as exc:
-        raise RecordingError(f"{path}: cannot read: {exc.strerror}") from None
-    with f:
+    with _open(path) as f:
         size = f.seek(0, io.SEEK_END)
-        f.seek(0)
-        magic = f.read(len(MAGIC))
-        if magic != MAGIC:
-            raise RecordingError(
-                f"{path}: byte 0: not an MCAP file (expected magic {MAGIC!r}, found {magic!r})"
-            )
-        pos = len(MAGIC)
-        while pos + _RECORD.size <= size:
-            f.seek(pos)
-            opcode, length = _RECORD.unpack(f.read(_RECORD.size))
-            end = pos + _RECORD.size + length
-            if end > size:
-                break  # the record being written when the recorder died
-            pos = end
+        end, complete = len(MAGIC), False
+        for _, opcode, end in _spans(f, size):
             if opcode == _FOOTER_OPCODE:
-                f.seek(pos)
-                return Scan(size, pos, f.read(len(MAGIC)) == MAGIC)
-        return Scan(size, pos, False)
-
-
-class _Prefix(io.RawIOBase):
-    """The first ``end`` bytes of a file, as a stream."""
-
-    def __init__(self, f: Any, end: int) -> None:
-        self._f, self._left = f, end
-
-    def readable(self) -> bool:
-        return True
-
-    def readinto(self, buf: Any) -> int:
-        n = min(len(buf), self._left)
-        if n <= 0:
-            return 0
-        got = self._f.readinto(memoryview(buf)[:n])
-        self._left -= got
-        return got
+                f.seek(end)
+                complete = f.read(len(MAGIC)) == MAGIC
+        return Scan(size, end, complete)
 
 
 def _records(path: Path) -> Iterator[Any]:
-    """The records of the readable prefix of ``path``, chunks opened, CRCs checked."""
-    found = scan(path)
-    with open(path, "rb") as f:
-        stream = io.BufferedReader(_Prefix(f, found.end))
-        records = StreamReader(stream, validate_crcs=True).records
-        while True:
-            try:
-                yield next(records)
-            except (StopIteration, EndOfFile):
-                return
-            except (McapError, ValueError, struct.error) as exc:
-                raise RecordingError(
-                    f"{path}: byte {stream.tell()}: damaged record ({type(exc).__name__}: {exc})"
-                ) from None
+    """The records of the complete part of ``path``, chunks opened and their CRCs checked:
+    each top-level record is read whole, then parsed by the ``mcap`` stream reader."""
+    with _open(path) as f:
+        size = f.seek(0, io.SEEK_END)
+        for offset, _, end in list(_spans(f, size)):
+            f.seek(offset)
+            one = StreamReader(
+                io.BytesIO(f.read(end - offset)), skip_magic=True, validate_crcs=True
+            )
+            records = one.records
+            while True:
+                try:
+                    record = next(records)
+                except (StopIteration, EndOfFile):
+                    break
+                except (McapError, ValueError, struct.error, KeyError) as exc:
+                    raise RecordingError(
+                        f"{path}: byte {offset}: damaged record ({type(exc).__name__}: {exc})"
+                    ) from None
+                yield record
 
 
 def read_messages(path: str | Path, topics: set[str] | None = None) -> Iterator[Recorded]:
