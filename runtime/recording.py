@@ -20,7 +20,7 @@ from typing import Any
 from mcap.writer import CompressionType, Writer
 
 from .messages import Message, message_type
-from .wire import decode_header, encode
+from .wire import WireError, decode_header, encode
 
 MESSAGE_ENCODING = "ufw1"
 SCHEMA_ENCODING = "ultrafine-ufw1"
@@ -95,9 +95,15 @@ class Recorder:
         """Encode ``msg`` and append it to ``topic`` at graph time ``log_time_us``."""
         self._append(topic, type(msg), bytes(encode(msg)), log_time_us)
 
-    def write_encoded(self, topic: str, payload: bytes, log_time_us: int) -> None:
-        """Append an encoded message (from the transport); its header names its type."""
+    def write_encoded(self, topic: str, payload: bytes, log_time_us: int | None) -> None:
+        """Append an encoded message (from the transport); its header names its type, and
+        its ``t_us`` is the log time when ``log_time_us`` is None."""
         header = decode_header(payload)
+        if log_time_us is None:
+            fields = header["fields"] if isinstance(header["fields"], dict) else {}
+            log_time_us = fields.get("t_us", 0)
+            if isinstance(log_time_us, bool) or not isinstance(log_time_us, int):
+                raise WireError(f"t_us must be an integer, got {log_time_us!r}")
         self._append(topic, message_type(header["type"]), payload, log_time_us)
 
     def _append(self, topic: str, cls: type[Message], payload: bytes, log_time_us: int) -> None:

@@ -84,10 +84,24 @@ def run_graph(
             "handler_deadline_ms": handler_deadline_ms,
             "expose": [f"{b}.{p}" for b, p in graph.expose],
         }
-        with _StopFlag() as flag:
-            reports, problems = run_processes(
-                graph, job, out_dir, lambda: flag.reason is not None, progress.update
-            )
+        recorder = None
+        if graph.record is not None:  # recorded over zenoh by this, the supervising process
+            from .recording_remote import RemoteRecorder
+
+            recorder = RemoteRecorder(graph, out_dir)
+        try:
+            with _StopFlag() as flag:
+                reports, problems = run_processes(
+                    graph,
+                    job,
+                    out_dir,
+                    lambda: flag.reason is not None,
+                    progress.update,
+                    extra_connect=recorder.endpoints if recorder else None,
+                )
+        finally:
+            if recorder is not None:
+                recorder.close()
         user_stop = flag.reason
     progress.close()
     wall_s = time.perf_counter() - wall0

@@ -94,9 +94,14 @@ def run_processes(
     out_dir: Path,
     stop_requested: Callable[[], bool],
     on_progress: Callable[[float, int], None] | None = None,
+    extra_connect: list[str] | None = None,
 ) -> tuple[list[dict[str, Any]], list[str]]:
-    """Run every process of ``graph`` as a child; return (reports, problems)."""
-    plan = plan_endpoints(graph)
+    """Run every process of ``graph`` as a child; return (reports, problems).
+    ``extra_connect``: endpoints every child also connects to (the supervisor's recorder)."""
+    plan = {
+        name: (listen, connect + list(extra_connect or []))
+        for name, (listen, connect) in plan_endpoints(graph).items()
+    }
     for name, (listen, _) in plan.items():
         print(f"ultrafine: process {name} zenoh listening on {', '.join(listen)}", file=sys.stderr)
     children: list[Child] = []
