@@ -25,7 +25,7 @@ def _npy_header(f, path, what: str) -> tuple[np.dtype, int]:
         read = npformat.read_array_header_1_0 if version == (1, 0) else None
         read = read or npformat.read_array_header_2_0
         shape, fortran, dtype = read(f)
-    except (ValueError, OSError, SyntaxError, TypeError) as exc:
+    except Exception as exc:  # numpy's header parser raises many kinds (tokenize, syntax, ...)
         raise EventFileError(path, 0, f"{what}: not a valid .npy array ({exc})") from exc
     if dtype.hasobject:
         raise EventFileError(path, 0, f"{what}: holds Python objects (not read: no unpickling)")
