@@ -169,3 +169,11 @@ def test_fuzzed_files_never_escape_the_error_type(tmp_path):
         except EventFileError:
             outcomes["error"] += 1
     assert outcomes["error"] > 0 and outcomes["ok"] > 0
+
+
+def test_open_events_dispatches_here():
+    from ultrafine.blocks.io import open_events
+
+    with open_events(need(DVX)) as r:
+        assert (r.format, r.width, r.height) == ("AEDAT4", 320, 240)
+        assert sum(len(c) for c in r) == DVX_COUNT

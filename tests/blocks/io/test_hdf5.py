@@ -143,3 +143,13 @@ def test_damaged_gzip_chunk_names_its_offset(tmp_path):
     with pytest.raises(EventFileError, match="cannot read events 32768") as err:
         read(path, 16384)
     assert err.value.offset == info.byte_offset
+
+
+def test_open_events_dispatches_here(tmp_path):
+    from ultrafine.blocks.io import open_events
+
+    ev = events(1000)
+    write_hdf5(tmp_path / "a.h5", [ev], 1280, 720)
+    with open_events(tmp_path / "a.h5") as r:
+        assert r.format == "HDF5"
+        assert np.array_equal(np.concatenate(list(r)), ev)
