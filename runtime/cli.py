@@ -21,6 +21,7 @@ BENCHES = {
     "sim": "ultrafine.tools.bench_sim",
     "pipeline": "ultrafine.tools.bench_pipeline",
     "loop": "ultrafine.tools.bench_loop",
+    "decode": "ultrafine.tools.bench_decode",
     "open-loop": "ultrafine.tools.open_loop_results",
     "closed-loop": "ultrafine.tools.closed_loop_results",
 }
