@@ -4,6 +4,7 @@
       path: recording.mcap                 # default; relative paths are inside the run folder
       ports: [detector.stars, tracker.estimate]   # or: all
       flush_s: 1.0                         # at most this much wall time is lost on a crash
+      foxglove: false                      # true: also a JSON mirror per port (topic/json)
 
 Shorthands: ``record: [block.port, ...]`` and ``record: all``. ``ultrafine run --record
 block.port`` (repeatable, ``all`` for every output) adds ports to it.
@@ -16,7 +17,7 @@ from typing import Any
 
 from .graph_edges import resolve_port
 
-RECORD_KEYS = ("path", "ports", "flush_s")
+RECORD_KEYS = ("path", "ports", "flush_s", "foxglove")
 DEFAULT_PATH = "recording.mcap"
 DEFAULT_FLUSH_S = 1.0
 
@@ -29,12 +30,14 @@ class RecordSpec:
     ports: list[tuple[str, str]]
     path: str = DEFAULT_PATH
     flush_s: float = DEFAULT_FLUSH_S
+    foxglove: bool = False  # also JSON mirrors of the messages, for Foxglove's plots
 
     def to_json(self) -> dict[str, Any]:
         return {
             "path": self.path,
             "ports": [f"{b}.{p}" for b, p in self.ports],
             "flush_s": self.flush_s,
+            "foxglove": self.foxglove,
         }
 
 
@@ -44,7 +47,7 @@ def load_record(ld: Any, doc: Any, blocks: dict, extra: list[str]) -> RecordSpec
     if node is None and not extra:
         return None
     line = doc.line("record") if "record" in doc else 1
-    path, flush_s, refs = DEFAULT_PATH, DEFAULT_FLUSH_S, []
+    path, flush_s, refs, foxglove = DEFAULT_PATH, DEFAULT_FLUSH_S, [], False
     if isinstance(node, dict):
         ld.check_keys(node, RECORD_KEYS, "record")
         path = node.get("path", DEFAULT_PATH)
@@ -55,6 +58,10 @@ def load_record(ld: Any, doc: Any, blocks: dict, extra: list[str]) -> RecordSpec
         if isinstance(flush_s, bool) or not isinstance(flush_s, (int, float)) or flush_s <= 0:
             ld.error(node.line("flush_s"), f"flush_s must be a positive number, got {flush_s!r}")
             flush_s = DEFAULT_FLUSH_S
+        foxglove = node.get("foxglove", False)
+        if not isinstance(foxglove, bool):
+            ld.error(node.line("foxglove"), f"foxglove must be true or false, got {foxglove!r}")
+            foxglove = False
         ports = node.get("ports")
         if ports is None:
             ld.error(line, "record needs ports: [block.port, ...] or ports: all")
@@ -69,7 +76,7 @@ def load_record(ld: Any, doc: Any, blocks: dict, extra: list[str]) -> RecordSpec
         found = resolve_port(ld, ref, blocks, "OUTPUTS", line)
         if found is not None:
             out.append(found)
-    return RecordSpec(list(dict.fromkeys(out)), path, float(flush_s))
+    return RecordSpec(list(dict.fromkeys(out)), path, float(flush_s), foxglove)
 
 
 def _as_list(node: Any) -> list:

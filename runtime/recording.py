@@ -19,12 +19,14 @@ from typing import Any
 
 from mcap.writer import CompressionType, Writer
 
+from . import recording_json
 from .messages import Message, message_type
-from .wire import WireError, decode_header, encode
+from .wire import WireError, decode, decode_header, encode
 
 MESSAGE_ENCODING = "ufw1"
 SCHEMA_ENCODING = "ultrafine-ufw1"
 PROFILE = ""  # no well-known MCAP profile fits: channels say their encoding
+JSON_SUFFIX = "/json"  # topic of a port's JSON mirror (Foxglove plots)
 CHUNK_SIZE = 4 * 1024 * 1024  # bytes; chunks are mostly ended by the flush timer first
 
 
@@ -49,7 +51,13 @@ class Recorder:
     ``write_encoded`` appends an already encoded payload. ``close`` writes the summary.
     """
 
-    def __init__(self, path: str | Path, flush_s: float = 1.0, metadata: dict | None = None):
+    def __init__(
+        self,
+        path: str | Path,
+        flush_s: float = 1.0,
+        metadata: dict | None = None,
+        foxglove: bool = False,
+    ):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
@@ -57,7 +65,7 @@ class Recorder:
         self._writer.start(profile=PROFILE, library="ultrafine")
         if metadata:
             self._writer.add_metadata("ultrafine", {k: str(v) for k, v in metadata.items()})
-        self._schemas: dict[tuple[str, int], int] = {}
+        self._schemas: dict[tuple[str, int, bool], int] = {}
         self._channels: dict[tuple[str, str, int], int] = {}
         self._topics: dict[str, dict[str, str]] = {}
         self._sequence = 0
@@ -65,6 +73,7 @@ class Recorder:
         self._dirty = False
         self._closed = threading.Event()
         self.flush_s = flush_s
+        self.foxglove = foxglove  # also a JSON mirror of each message, on topic + "/json"
         self.messages = 0
         self._flusher = threading.Thread(target=self._flush_loop, daemon=True, name="recorder")
         self._flusher.start()
@@ -75,17 +84,19 @@ class Recorder:
         with self._lock:
             self._topics[topic] = dict(metadata or {})
 
-    def _channel(self, topic: str, cls: type[Message]) -> int:
+    def _channel(self, topic: str, cls: type[Message], as_json: bool = False) -> int:
         key = (topic, cls.TYPE_NAME, cls.VERSION)
         if key not in self._channels:
-            schema = (cls.TYPE_NAME, cls.VERSION)
+            schema = (cls.TYPE_NAME, cls.VERSION, as_json)
             if schema not in self._schemas:
                 self._schemas[schema] = self._writer.register_schema(
-                    name=cls.TYPE_NAME, encoding=SCHEMA_ENCODING, data=schema_data(cls)
+                    name=cls.TYPE_NAME,
+                    encoding=recording_json.SCHEMA_ENCODING if as_json else SCHEMA_ENCODING,
+                    data=recording_json.json_schema(cls) if as_json else schema_data(cls),
                 )
             self._channels[key] = self._writer.register_channel(
                 topic=topic,
-                message_encoding=MESSAGE_ENCODING,
+                message_encoding=recording_json.MESSAGE_ENCODING if as_json else MESSAGE_ENCODING,
                 schema_id=self._schemas[schema],
                 metadata={"version": str(cls.VERSION), **self._topics.get(topic, {})},
             )
@@ -94,6 +105,9 @@ class Recorder:
     def write(self, topic: str, msg: Message, log_time_us: int) -> None:
         """Encode ``msg`` and append it to ``topic`` at graph time ``log_time_us``."""
         self._append(topic, type(msg), bytes(encode(msg)), log_time_us)
+        if self.foxglove:
+            mirror = recording_json.mirror(msg)
+            self._append(topic + JSON_SUFFIX, type(msg), mirror, log_time_us, as_json=True)
 
     def write_encoded(self, topic: str, payload: bytes, log_time_us: int | None) -> None:
         """Append an encoded message (from the transport); its header names its type, and
@@ -104,15 +118,21 @@ class Recorder:
             log_time_us = fields.get("t_us", 0)
             if isinstance(log_time_us, bool) or not isinstance(log_time_us, int):
                 raise WireError(f"t_us must be an integer, got {log_time_us!r}")
-        self._append(topic, message_type(header["type"]), payload, log_time_us)
+        cls = message_type(header["type"])
+        self._append(topic, cls, payload, log_time_us)
+        if self.foxglove:
+            mirror = recording_json.mirror(decode(payload))
+            self._append(topic + JSON_SUFFIX, cls, mirror, log_time_us, as_json=True)
 
-    def _append(self, topic: str, cls: type[Message], payload: bytes, log_time_us: int) -> None:
+    def _append(
+        self, topic: str, cls: type[Message], payload: bytes, log_time_us: int, as_json=False
+    ) -> None:
         t_ns = max(int(log_time_us), 0) * 1000  # MCAP times are unsigned nanoseconds
         with self._lock:
             if self._closed.is_set():
                 return  # a late message after the end of the run
             self._sequence += 1
-            channel = self._channel(topic, cls)
+            channel = self._channel(topic, cls, as_json)
             self._writer.add_message(channel, t_ns, payload, t_ns, sequence=self._sequence)
             self._dirty = True
             self.messages += 1
@@ -147,6 +167,7 @@ def open_recorder(graph: Any, out_dir: Path) -> Recorder:
         path if path.is_absolute() else Path(out_dir) / path,
         spec.flush_s,
         metadata={"graph": graph.name, "seed": graph.seed, "clock": graph.clock},
+        foxglove=spec.foxglove,
     )
     for block, port in spec.ports:
         recorder.add_topic(f"{block}.{port}", {"block": block, "port": port, "graph": graph.name})

@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 from ultrafine.runtime.loader import GraphError, load_graph
 from ultrafine.runtime.messages import Scalar, Vector
 from ultrafine.runtime.recording import MESSAGE_ENCODING, SCHEMA_ENCODING, Recorder
+from ultrafine.runtime.recording_json import mirror
 from ultrafine.runtime.recording_read import RecordingError, read_messages, scan
 from ultrafine.runtime.runner import run_graph
 from ultrafine.runtime.wire import decode, encode
@@ -185,3 +186,25 @@ def test_inspect_reports_topics_counts_rates_and_duration(tmp_path):
     (tmp_path / "junk.mcap").write_bytes(b"junk")
     r = subprocess.run(CLI + ["inspect", str(tmp_path / "junk.mcap")], capture_output=True)
     assert r.returncode == 2 and b"byte 0: not an MCAP file" in r.stderr
+
+
+def test_foxglove_mirrors_are_strict_json_channels_with_a_json_schema(tmp_path):
+    graph = _graph(tmp_path, "record: {ports: [gain.out], foxglove: true}")
+    run_graph(graph, tmp_path / "run", quiet=True)
+    path = tmp_path / "run" / "recording.mcap"
+    got = list(read_messages(path))
+    raw = [decode(m.data) for m in got if m.topic == "gain.out"]
+    mirrored = [json.loads(m.data) for m in got if m.topic == "gain.out/json"]
+    assert {m.encoding for m in got if m.topic == "gain.out/json"} == {"json"}
+    assert mirrored == [{"t_us": m.t_us, "value": m.value} for m in raw] and len(raw) == 50
+    with open(path, "rb") as f:
+        schemas = {s.encoding: s for s in make_reader(f).get_summary().schemas.values()}
+    described = json.loads(schemas["jsonschema"].data)
+    assert described["properties"]["value"] == {"type": ["number", "null"]}
+
+
+def test_a_mirror_drops_big_arrays_and_writes_nan_as_null():
+    small = mirror(Vector(t_us=3, values=np.array([1.0, np.nan])))
+    assert json.loads(small) == {"t_us": 3, "values": [1.0, None]}
+    assert json.loads(mirror(Vector(t_us=3, values=np.zeros(1000)))) == {"t_us": 3}
+    assert b"NaN" not in mirror(Scalar(t_us=0, value=float("nan")))
