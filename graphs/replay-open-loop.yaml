@@ -17,8 +17,7 @@ blocks:
   - {name: source, type: EventFileSource, params: {path: "${events}", truth_csv: "${truth}", start_s: "${start_s}", end_s: "${end_s}"}}
   - {name: batcher, type: Batcher, params: {window_ms: "${window_ms}"}}
   - {name: hot_pixels, type: HotPixelFilter}
-  # OpenCV's medianBlur: the same output as the sparse backend, and fast on dense streams
-  - {name: median, type: MedianFilter, params: {backend: opencv}}
+  - {name: median, type: MedianFilter}
   - {name: detector, type: StarDetector}
   - {name: tracker, type: StarTracker, params: {latency_ms: "${latency_ms}", origin_after_s: "${skip_s}"}}
   - {name: kalman, type: TranslationKalmanFilter}

@@ -80,26 +80,32 @@ class EventFileSource(Block):
         self._end_us = None if self.end_s is None else int(round(self.end_s * 1e6))
         self._eof = False
         self._pending = np.zeros(0, EVENT_DTYPE)  # read, re-stamped, not yet played
-        self._offset_us = self._find_offset()
-        self._pending = self._restamp(self._pending)
+        first = self._find_first()
+        self._offset_us = self._offset_from(first)
+        self._prev_us = 0
+        self.n_events = self.late = 0
+        self._take(first)
         if _given(self.truth_csv):
             self._truth = TruthCsvReader(self.truth_csv)
             self._truth.skip_before(self._offset_us)
-        self._prev_us = 0
         self._finished = False
-        self.n_events = self.late = 0
 
-    def _find_offset(self) -> int:
-        """The file time played at graph time 0 (reads up to the first event)."""
-        if self._start_us is not None:
-            return self._start_us
+    def _find_first(self) -> np.ndarray:
+        """The first chunk with events in it (empty at the end of the file)."""
         while not self._eof:
             raw = self._read_raw()
             if raw.size:
-                self._pending = raw
-                period_us = self.speed * 1e6 / self.packet_hz
-                return int(np.floor(int(raw["t"].min()) / period_us) * period_us)
-        return 0
+                return raw
+        return np.zeros(0, EVENT_DTYPE)
+
+    def _offset_from(self, first: np.ndarray) -> int:
+        """The file time played at graph time 0."""
+        if self._start_us is not None:
+            return self._start_us
+        if not first.size:
+            return 0
+        period_us = self.speed * 1e6 / self.packet_hz
+        return int(np.floor(int(first["t"].min()) / period_us) * period_us)
 
     def _read_raw(self) -> np.ndarray:
         """The next chunk of events inside [start_s, end_s), in file time."""
@@ -127,21 +133,13 @@ class EventFileSource(Block):
             # the last packet went out on the previous tick and has flowed downstream
             self.stop_graph()
             return
-        while not self._eof and (not self._pending.size or self._pending["t"].max() < t_us):
-            raw = self._read_raw()
-            if raw.size:
-                self._pending = np.concatenate([self._pending, self._restamp(raw)])
+        while not self._eof and self._pending["t"][-1:].max(initial=-1) < t_us:
+            self._take(self._read_raw())
         t0, self._prev_us = self._prev_us, t_us
         if t_us == 0:
             return  # the first tick has no window behind it
-        due = self._pending["t"] < t_us
-        ev, self._pending = self._pending[due], self._pending[~due]
-        late = ev["t"] < t0
-        if late.any():
-            self.late += int(late.sum())
-            ev = ev[~late]
-        if ev.size > 1 and np.any(ev["t"][1:] < ev["t"][:-1]):
-            ev = ev[np.argsort(ev["t"], kind="stable")]
+        n = int(np.searchsorted(self._pending["t"], t_us, side="left"))
+        ev, self._pending = self._pending[:n], self._pending[n:]
         self.n_events += ev.size
         w, h = self._size
         self.events.publish(
@@ -151,6 +149,25 @@ class EventFileSource(Block):
         past_end = self._end_us is not None and self._offset_us + t_us * self.speed >= self._end_us
         if (self._eof and not self._pending.size) or past_end:
             self._finished = True
+
+    def _take(self, raw: np.ndarray) -> None:
+        """Add a chunk to the pending events, kept sorted by time; events of windows already
+        played (a file out of time order by more than a chunk) are dropped and counted."""
+        if not raw.size:
+            return
+        ev = self._restamp(raw)
+        late = ev["t"] < self._prev_us
+        if late.any():
+            self.late += int(late.sum())
+            ev = ev[~late]
+        t = ev["t"]
+        if t.size > 1 and np.any(t[1:] < t[:-1]):
+            ev = ev[np.argsort(t, kind="stable")]
+        if self._pending.size and ev.size and ev["t"][0] < self._pending["t"][-1]:
+            ev = np.concatenate([self._pending, ev])
+            self._pending = ev[np.argsort(ev["t"], kind="stable")]
+        else:
+            self._pending = np.concatenate([self._pending, ev])
 
     def _restamp(self, raw: np.ndarray) -> np.ndarray:
         out = raw.copy()
