@@ -29,11 +29,19 @@ def check_geometry(path, x, y, width, height, offset_of) -> None:
     if int(x.max()) < width and int(y.max()) < height:
         return
     i = int(np.argmax((x >= width) | (y >= height)))
-    raise EventFileError(
-        path,
-        int(offset_of(i)),
-        f"event at x={int(x[i])}, y={int(y[i])} outside the header's geometry {width}x{height}",
+    raise geometry_error(path, int(offset_of(i)), int(x[i]), int(y[i]), width, height)
+
+
+def geometry_error(path, offset: int, x: int, y: int, width: int, height: int) -> EventFileError:
+    """The error for an event at (``x``, ``y``) outside ``width`` x ``height``."""
+    return EventFileError(
+        path, offset, f"event at x={x}, y={y} outside the header's geometry {width}x{height}"
     )
+
+
+def unknown_word_error(path, offset: int, what: str, typ: int) -> EventFileError:
+    """The error for a word of an unknown type ``typ`` in ``what`` (a format name) data."""
+    return EventFileError(path, offset, f"not {what} data: unknown word type 0x{typ:X}")
 
 
 def last_or(values: np.ndarray, init):

@@ -9,44 +9,72 @@ that falls back by nearly the whole range counts one more loop of 2**24 us. A TI
 sets the low bits under the current TIME_HIGH, so its own wraps add nothing.
 
 Events before the first TIME_HIGH have no time and are dropped (as OpenEB does).
+
+Two backends give the same events and carry the same state: ``numba`` (``evt3_numba.py``, one
+compiled pass over the words, several times faster) when numba is installed, else ``numpy``
+(``evt3_numpy.py``, vectorised). ``ULTRAFINE_NO_NUMBA=1`` forces numpy.
 """
 
 from __future__ import annotations
 
+import os
+from types import ModuleType
+
 import numpy as np
 
-from ..messages.events import EVENT_DTYPE
-from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at
-from .errors import EventFileError
-from .evt3_vectors import (
-    EVENTS_PER_WORD,
-    UNKNOWN_TYPES,
-    expand_masks,
-    last_index_fill,
-    vector_masks,
-)
+from . import evt3_numpy
+from ._common import TRIGGER_DTYPE, WordSplitter
 
-ADDR_Y, ADDR_X, VECT_BASE_X, VECT_12, VECT_8 = 0x0, 0x2, 0x3, 0x4, 0x5
-TIME_LOW, CONTINUED_4, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED_12 = 0x6, 0x7, 0x8, 0xA, 0xE, 0xF
-_KNOWN = np.zeros(16, dtype=bool)
-_KNOWN[[ADDR_Y, ADDR_X, VECT_BASE_X, VECT_12, VECT_8, TIME_LOW, CONTINUED_4, TIME_HIGH]] = True
-_KNOWN[[EXT_TRIGGER, OTHERS, CONTINUED_12]] = True
+BACKENDS = ("numba", "numpy")
+_numba_module: ModuleType | None = None
+_numba_error: str | None = None
 
-_TIME_LOOP = 1 << 24
-#: A TIME_HIGH this much (in 4096 us steps) below the last one means the counter wrapped.
-_LOOP_THRESHOLD = 4095 - 10
-_BITS_U16 = np.arange(12, dtype=np.uint16)
+
+def numba_backend() -> ModuleType | None:
+    """The compiled backend's module, or None where numba cannot be imported."""
+    global _numba_module, _numba_error
+    if _numba_module is None and _numba_error is None:
+        try:
+            from . import evt3_numba
+
+            _numba_module = evt3_numba
+        except Exception as exc:  # numba missing, or broken against this numpy
+            _numba_error = f"{type(exc).__name__}: {exc}"
+    return _numba_module
+
+
+def default_backend() -> str:
+    """``numba`` where it imports and ``ULTRAFINE_NO_NUMBA`` is unset (or 0), else ``numpy``."""
+    if os.environ.get("ULTRAFINE_NO_NUMBA", "0") not in ("", "0"):
+        return "numpy"
+    return "numba" if numba_backend() is not None else "numpy"
 
 
 class Evt3Decoder:
-    """Decode EVT 3.0 data chunk by chunk; the state carries over between chunks."""
+    """Decode EVT 3.0 data chunk by chunk; the state carries over between chunks.
+
+    ``backend`` is ``"numba"``, ``"numpy"`` or None (``default_backend()``); the attribute
+    ``backend`` tells which one decodes.
+    """
 
     word_size = 2
 
-    def __init__(self, path="<stream>", data_offset: int = 0, width=None, height=None) -> None:
+    def __init__(
+        self, path="<stream>", data_offset: int = 0, width=None, height=None, backend=None
+    ) -> None:
         self.path = path
         self._words = WordSplitter(path, data_offset, "<u2", "EVT3")
         self.width, self.height = width, height
+        self.backend = default_backend() if backend is None else backend
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown EVT3 backend {self.backend!r} (one of {BACKENDS})")
+        if self.backend == "numba":
+            module = numba_backend()
+            if module is None:
+                raise ImportError(f"the numba EVT3 backend needs numba ({_numba_error})")
+            self._decode_words = module.decode_words
+        else:
+            self._decode_words = evt3_numpy.decode_words
         self.have_time = False
         self.time_high = 0  # last TIME_HIGH value (12 bits)
         self.loops = 0  # 2**24 us loops so far
@@ -59,120 +87,9 @@ class Evt3Decoder:
 
     def decode(self, chunk: bytes) -> np.ndarray:
         """The CD events of the whole words in the pending bytes plus ``chunk``."""
-        return self._decode_words(*self._words.split(chunk))
+        w, start = self._words.split(chunk)
+        return self._decode_words(self, w, start)
 
     def finish(self) -> None:
         """The end of the data: raises if it ends inside a word."""
         self._words.finish()
-
-    def _decode_words(self, w: np.ndarray, start: int) -> np.ndarray:
-        n = len(w)
-        if n == 0:
-            self.triggers = np.zeros(0, dtype=TRIGGER_DTYPE)
-            return np.zeros(0, dtype=EVENT_DTYPE)
-        typ = w >> 12
-        if ((UNKNOWN_TYPES >> typ) & 1).any():
-            i = int(np.argmax((UNKNOWN_TYPES >> typ) & 1))
-            raise EventFileError(
-                self.path, start + 2 * i, f"not EVT3 data: unknown word type 0x{typ[i]:X}"
-            )
-        # Per-word passes dominate the cost, so the full-length work is: two running maxima
-        # (the latest ADDR_Y and time word before each word), one table look-up (events per
-        # word), one np.repeat (the word of each event) and the gathers into the output.
-        # Everything else runs on the few time and vector words only.
-        ramp = np.arange(1, n + 1, dtype=np.int32 if n < 2**31 - 1 else np.int64)
-
-        # Time: TIME_HIGH sets the base (with loops), TIME_LOW adds the low bits to it.
-        is_th = typ == TIME_HIGH
-        is_time = is_th | (typ == TIME_LOW)
-        tw = np.flatnonzero(is_time)
-        tw_val = (w[tw] & 0x0FFF).astype(np.int64)
-        th_in_tw = is_th[tw]
-        high = tw_val[th_in_tw]
-        if len(high):
-            prev = np.empty_like(high)
-            prev[0] = self.time_high if self.have_time else high[0]
-            prev[1:] = high[:-1]
-            loops = self.loops + np.cumsum(prev - high >= _LOOP_THRESHOLD)
-            bases = (high << 12) + loops * _TIME_LOOP
-        else:
-            loops = bases = high
-        base_at = ffill_at(th_in_tw, bases, self.base, np.arange(len(tw)))
-        tvals = np.where(th_in_tw, base_at, base_at + tw_val)
-        # Words before the first TIME_HIGH have no time base: their events are dropped.
-        time_ok_from = 0 if self.have_time else (int(tw[np.argmax(th_in_tw)]) if len(high) else n)
-        # Value tables indexed by 1 + word index, slot 0 holding the carried-in state.
-        t_table = np.empty(n + 1, dtype=np.int64)
-        t_table[0] = self.time
-        t_table[1 + tw] = tvals
-        t_at = last_index_fill(is_time, ramp)
-
-        # Vector base x: VECT_BASE_X sets it, each VECT_12 / VECT_8 advances it by 12 / 8.
-        vw = np.flatnonzero((typ - VECT_BASE_X) <= VECT_8 - VECT_BASE_X)  # 0x3..0x5 words
-        vwords = w[vw]
-        vt = vwords >> 12
-        is_bx = vt == VECT_BASE_X
-        inc = np.where(vt == VECT_12, 12, np.where(vt == VECT_8, 8, 0)).astype(np.int64)
-        ci = np.cumsum(inc) - inc  # advance before each word
-        keys = (vwords[is_bx] & 0x7FF).astype(np.int64) - ci[is_bx]
-        bx_pol = ((vwords[is_bx] >> 11) & 1).astype(np.uint8)
-        is_vec = ~is_bx
-        vec = vw[is_vec]
-        ok = vec >= time_ok_from
-        vec, vec_words = vec[ok], vwords[is_vec][ok]
-        vec_base = ffill_at(is_bx, keys, self.base_x, np.flatnonzero(is_vec)[ok]) + ci[is_vec][ok]
-        vec_pol = ffill_at(is_bx, bx_pol, self.vect_pol, np.flatnonzero(is_vec)[ok])
-
-        # The word of each event: ADDR_X words give one, vectors one per set mask bit.
-        counts = EVENTS_PER_WORD.take(w)
-        counts[:time_ok_from] = 0
-        word_of = np.repeat(ramp, counts)  # 1 + word index, as in the value tables
-        word0 = word_of - 1
-        out = np.empty(len(word_of), dtype=EVENT_DTYPE)
-        out["t"] = t_table.take(t_at.take(word0))
-        y_table = np.empty(n + 1, dtype=np.uint16)
-        y_table[0] = self.y
-        y_table[1:] = w & 0x7FF
-        y_at = last_index_fill(typ == ADDR_Y, ramp)
-        y_out = y_table.take(y_at.take(word0))
-        out["y"] = y_out
-        # ADDR_X words hold x and polarity; put the vectors' base x and polarity in their place.
-        xw = w & 0x7FF
-        pw = ((w >> 11) & 1).astype(np.uint8)
-        xw[vec] = vec_base
-        pw[vec] = vec_pol
-        x_out = xw.take(word0)
-        if len(vec):
-            cols = expand_masks(vector_masks(vec_words), counts.take(vec))
-            vpos = np.flatnonzero((typ.take(word0) - VECT_12) <= VECT_8 - VECT_12)  # vector events
-            x_out[vpos] += cols
-        check_geometry(
-            self.path, x_out, y_out, self.width, self.height, lambda i: start + 2 * int(word0[i])
-        )
-        out["x"] = x_out
-        out["p"] = pw.take(word0)
-
-        # Triggers.
-        trig = np.flatnonzero(typ == EXT_TRIGGER)
-        trig = trig[trig >= time_ok_from]
-        tr = np.empty(len(trig), dtype=TRIGGER_DTYPE)
-        tr["p"] = w[trig] & 1
-        tr["id"] = (w[trig] >> 8) & 0xF
-        tr["t"] = t_table.take(t_at.take(trig))
-        self.triggers = tr
-
-        # Carry the state into the next chunk.
-        if len(high):
-            self.have_time = True
-            self.time_high = int(high[-1])
-            self.loops = int(loops[-1])
-            self.base = int(bases[-1])
-        if len(tw) and self.have_time:
-            self.time = int(tvals[-1])
-        self.y = int(y_table[y_at[-1]])
-        if len(keys):
-            self.base_x = int(keys[-1])
-            self.vect_pol = int(bx_pol[-1])
-        if len(ci):
-            self.base_x += int(ci[-1] + inc[-1])
-        return out

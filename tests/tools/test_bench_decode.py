@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from ultrafine.blocks.io import evt3
 from ultrafine.blocks.io.reader import read_all
 from ultrafine.blocks.io.writers import write_events
 from ultrafine.runtime.cli import main as cli_main
@@ -26,14 +27,19 @@ def test_bench_decode_quick(tmp_path, capsys):
     out = tmp_path / "b.json"
     assert cli_main(["bench", "decode", "--quick", "--json", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "ultrafine     real" in text and "ultrafine     synthetic" in text
+    assert "ultrafine-numpy  real" in text and "ultrafine-numpy  synthetic" in text
     data = json.loads(out.read_text())
     m = data["measurements"]
-    assert m["ultrafine_real_mev_s"] > 0 and m["ultrafine_synthetic_mev_s"] > 0
     events = data["details"]["events"]
-    assert events["ultrafine_synthetic"] == 500_000
-    # 219,596 events per copy of the fixture's data, repeated to fill 4 MiB.
-    assert events["ultrafine_real"] % 219_596 == 0
+    backends = ["numpy"] + ([] if evt3.numba_backend() is None else ["numba"])
+    for b in backends:
+        assert m[f"ultrafine-{b}_real_mev_s"] > 0 and m[f"ultrafine-{b}_synthetic_mev_s"] > 0
+        assert events[f"ultrafine-{b}_synthetic"] == 500_000
+        # 219,596 events per copy of the fixture's data, repeated to fill 4 MiB.
+        assert events[f"ultrafine-{b}_real"] % 219_596 == 0
+        assert events[f"ultrafine-{b}_real"] == events["ultrafine-numpy_real"]
+    if "numba" not in backends:
+        assert "ultrafine-numba" in data["details"]["not_installed"]
     for name in ("expelliarmus", "evlib"):
         assert name in data["details"]["not_installed"] or f"{name}_real_mev_s" in m
-    assert set(data["verdicts"]) == set(bench_decode.TARGETS)
+    assert set(data["verdicts"]) >= {f"ultrafine-{b}_real_mev_s" for b in backends}
