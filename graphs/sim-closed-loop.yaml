@@ -16,6 +16,8 @@ vars:
   stage: {default: stepper, choices: [stepper, flexure], doc: "stage model"}
   loop_hz: {default: 10.0, min: 1, max: 2000, doc: "control loop rate (the paper: 10 Hz)"}
   window_ms: {default: 0.0, min: 0, doc: "events per estimate: the last window_ms (0: one loop period; longer: a sliding window, for fast loops)"}
+  dither_um: {default: 0.0, min: 0, doc: "radius of a circular stage dither that keeps a stabilised field visible (0: off)"}
+  dither_hz: {default: 25.0, min: 0.1, doc: "dither frequency: a whole number of turns per window_ms"}
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
@@ -24,8 +26,8 @@ blocks:
   - {name: median, type: MedianFilter}
   - {name: detector, type: StarDetector}
   - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
-  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0}}
-  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0}}
+  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
+  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}"}}
   - {name: stage, type: SimulatedStage, params: {model: "${stage}"}}
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:

@@ -1,7 +1,8 @@
 """The closed-loop results matrix: what is run, what is expected of it, and its cells.
 
 Two modes of graphs/sim-closed-loop.yaml (the paper's Table 4 configuration, stepper stage
-at 10 Hz; and the flexure stage at 500 Hz with a 40 ms sliding event window), the
+at 10 Hz; and the flexure stage at 500 Hz with a 200 ms sliding event window and a
+0.7 um stage dither that keeps the stabilised field visible), the
 trajectories and noise levels of Table 4, the paper's Table 4 numbers, our targets on the
 true residual, and :class:`ClCell`: the runs of one (mode, trajectory, noise) over the
 seeds, as built from run results by :func:`aggregate`.
@@ -72,8 +73,14 @@ MODES = {
     ),
     "flexure500": ClMode(
         "flexure500",
-        "flexure stage, 500 Hz, 40 ms event window",
-        {"stage": "flexure", "loop_hz": 500.0, "window_ms": 40.0},
+        "flexure stage, 500 Hz, 200 ms event window, 0.7 um dither at 5 Hz",
+        {
+            "stage": "flexure",
+            "loop_hz": 500.0,
+            "window_ms": 200.0,
+            "dither_um": 0.7,
+            "dither_hz": 5.0,
+        },
         8.0,
         "true sigma <= 1 arcsec per axis at 1e-9 and 1e-8, <= 4 at 1e-7",
     ),

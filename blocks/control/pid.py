@@ -8,7 +8,7 @@ import numpy as np
 
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand, StageState
-from ultrafine.blocks.messages.stage_history import position_at
+from ultrafine.blocks.messages.stage_history import mean_position
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param
 
@@ -21,7 +21,8 @@ class PointingPid(Block):
     optional feed-forward of the filter's velocity over ``lead_ms`` (the loop's delay).
     Output is limited in size (travel) and slew (um per s); the integrator stops
     (anti-windup) while the output is limited. Invalid estimates hold the last target
-    and freeze the integrator: silence is not an error to act on.
+    and freeze the integrator: silence is not an error to act on. An optional circular
+    dither keeps a stabilised star field moving enough to make events.
     """
 
     estimate = Input(FilterState, doc="the Kalman filter's state")
@@ -58,9 +59,35 @@ class PointingPid(Block):
     travel_um = Param(500.0, doc="output limit (+-)", unit="um", gt=0)
     slew_um_s = Param(1000.0, doc="output rate limit", unit="um/s", gt=0)
     pitch_um = Param(4.86, doc="pixel pitch: image px to stage um", unit="um", gt=0)
+    stage_window_ms = Param(
+        0.0,
+        doc="the stage position an estimate saw is its mean over this window centred on the "
+        "estimate's time (its event window; 0: the position at that time)",
+        unit="ms",
+        min=0,
+    )
+    dither_um = Param(
+        0.0,
+        doc="radius of a circular dither added to the targets: a stabilised star field "
+        "stops making events, a known small motion keeps it visible (0: off)",
+        unit="um",
+        min=0,
+    )
+    dither_hz = Param(
+        25.0, doc="dither frequency (a whole number of turns per event window)", unit="Hz", gt=0
+    )
+
+    coast_ms = Param(
+        500.0,
+        doc="without estimates the target's ramp goes on this long, then stops",
+        unit="ms",
+        min=0,
+    )
 
     def start(self) -> None:
-        self.target = np.zeros(2)  # um, absolute
+        self.target = np.zeros(2)  # um, absolute, without the dither
+        self.target_t_us = 0
+        self.v_um_s = np.zeros(2)
         self.integral = np.zeros(2)
         self.d_filtered = np.zeros(2)
         self.last_y: np.ndarray | None = None
@@ -71,7 +98,8 @@ class PointingPid(Block):
     @on(estimate)
     def control(self, s: FilterState) -> None:
         if not s.valid:
-            return  # hold the last absolute target; nothing integrates on no information
+            self._hold()
+            return
         y = np.array([s.x_px, s.y_px])
         t_us = s.t_us
         dt = 0.0 if self.last_t_us is None else max((t_us - self.last_t_us) / 1e6, 0.0)
@@ -84,7 +112,8 @@ class PointingPid(Block):
             a = dt / (self.derivative_tau_ms / 1000 + dt)
             self.d_filtered += a * (-(y - self.last_y) / dt - self.d_filtered)
         u = self.kp * e + self.ki_hz * self.integral + self.kd_s * self.d_filtered
-        base = position_at(self.stage.history, t_us, self.target)
+        half_us = int(self.stage_window_ms * 500)
+        base = mean_position(self.stage.history, t_us - half_us, t_us + half_us, self.target)
         wanted = base - u * self.pitch_um
         limited = self._limit(wanted, dt)
         if np.allclose(limited, wanted):
@@ -92,17 +121,40 @@ class PointingPid(Block):
         else:
             self.saturated += 1
         self.target = limited
+        self.target_t_us = self.clock.now_us()
         self.last_y, self.last_t_us = y, t_us
-        self.seq += 1
         self.commands += 1
         # the stage follows the image's drift between loop updates (a ramp, not steps)
         v_um_s = np.array([s.vx_px_s, s.vy_px_s]) * self.pitch_um * self.velocity_feedforward
-        v_um_s = np.clip(v_um_s, -self.slew_um_s, self.slew_um_s)
+        self.v_um_s = np.clip(v_um_s, -self.slew_um_s, self.slew_um_s)
+        self._send(limited, self.v_um_s)
+
+    def _hold(self) -> None:
+        """No estimate: nothing integrates on no information and the target holds. Its
+        ramp goes on for ``coast_ms`` (a short loss of the field mid-drift), then stops
+        where it got to: a velocity that is no longer measured is not followed for ever.
+        A dither goes on all the while: a still star field makes no events to find."""
+        now_us = self.clock.now_us()
+        coasted_s = (now_us - self.target_t_us) / 1e6
+        if np.any(self.v_um_s) and coasted_s * 1000 >= self.coast_ms:
+            reached = self.target + self.v_um_s * coasted_s
+            self.target = np.clip(reached, -self.travel_um, self.travel_um)
+            self.target_t_us, self.v_um_s = now_us, np.zeros(2)
+            self._send(self.target, self.v_um_s)
+        elif self.dither_um > 0:
+            self._send(self.target + self.v_um_s * coasted_s, self.v_um_s)
+
+    def _send(self, target_um: np.ndarray, v_um_s: np.ndarray) -> None:
+        now_us = self.clock.now_us()
+        if self.dither_um > 0:
+            phase = 2 * math.pi * self.dither_hz * now_us / 1e6
+            target_um = target_um + self.dither_um * np.array([math.cos(phase), math.sin(phase)])
+        self.seq += 1
         self.command.publish(
             StageCommand(
-                t_us=self.clock.now_us(),
-                x_um=float(limited[0]),
-                y_um=float(limited[1]),
+                t_us=now_us,
+                x_um=float(target_um[0]),
+                y_um=float(target_um[1]),
                 seq=self.seq,
                 vx_um_s=float(v_um_s[0]),
                 vy_um_s=float(v_um_s[1]),

@@ -6,7 +6,7 @@ import numpy as np
 
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
 from ultrafine.blocks.messages.stage import StageCommand, StageState
-from ultrafine.blocks.messages.stage_history import position_at
+from ultrafine.blocks.messages.stage_history import mean_position
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param
 
@@ -52,6 +52,13 @@ class TranslationKalmanFilter(Block):
         0.05, doc="rate of the innovation average that raises R (0: off)", min=0, max=1
     )
     pitch_um = Param(4.86, doc="pixel pitch, to turn stage um into image px", unit="um", gt=0)
+    stage_window_ms = Param(
+        0.0,
+        doc="the stage position an estimate saw is its mean over this window centred on the "
+        "estimate's time (its event window; 0: the position at that time)",
+        unit="ms",
+        min=0,
+    )
 
     def start(self) -> None:
         # imported here: filterpy pulls in scipy (0.6 s), which graph checks do not need
@@ -71,7 +78,7 @@ class TranslationKalmanFilter(Block):
 
     def _reset(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
         if self.stage.history:
-            self._stage_applied = position_at(self.stage.history, m.t_us, np.zeros(2))
+            self._stage_applied = self._stage_seen(m.t_us)
         self.kf.x = np.array([z[0], z[1], 0.0, 0.0])
         self.kf.P = np.diag([r[0, 0], r[1, 1], 100.0, 100.0])
         self.t_us, self.origin = m.t_us, m.origin_t_us
@@ -83,7 +90,7 @@ class TranslationKalmanFilter(Block):
         position when wired (a slow or saturated stage lags its commands), else from the
         targets commanded."""
         if self.stage.history:
-            now = position_at(self.stage.history, t_us, np.zeros(2))
+            now = self._stage_seen(t_us)
             u = -(now - self._stage_applied) / self.pitch_um  # stage +d moves the image -d
             self._stage_applied = now
             return u
@@ -94,6 +101,10 @@ class TranslationKalmanFilter(Block):
         u = -(target - self._cmd_applied) / self.pitch_um  # stage +d moves the image -d
         self._cmd_applied = target
         return u
+
+    def _stage_seen(self, t_us: int) -> np.ndarray:
+        half_us = int(self.stage_window_ms * 500)
+        return mean_position(self.stage.history, t_us - half_us, t_us + half_us, np.zeros(2))
 
     @on(measurement)
     def update(self, m: TranslationEstimate) -> None:

@@ -58,3 +58,55 @@ def test_the_target_moves_with_the_image_between_updates():
     h.feed("estimate", est(100_000, 0.0, 0.0, vx=2.0, vy=-1.0))
     cmd = h.outputs["command"][-1]
     assert cmd.vx_um_s == pytest.approx(2.0 * 4.86) and cmd.vy_um_s == pytest.approx(-4.86)
+
+
+def test_a_dither_circles_the_target_and_goes_on_while_the_field_is_lost():
+    plain = BlockHarness(PointingPid, {"kp": 1.0})
+    dithered = BlockHarness(PointingPid, {"kp": 1.0, "dither_um": 1.0, "dither_hz": 5.0})
+    for k, at_us in enumerate((150_000, 200_000, 250_000)):
+        for h in (plain, dithered):
+            h.feed("estimate", est(100_000 + k * 50_000, 1.0, 0.5, vx=2.0), at_us=at_us)
+        phase = 2 * np.pi * 5.0 * at_us / 1e6
+        a, b = plain.outputs["command"][-1], dithered.outputs["command"][-1]
+        assert dithered.outputs["command"][-1].t_us == at_us
+        assert b.x_um - a.x_um == pytest.approx(np.cos(phase))
+        assert b.y_um - a.y_um == pytest.approx(np.sin(phase))
+        assert (b.vx_um_s, b.vy_um_s) == (a.vx_um_s, a.vy_um_s)
+    # lost: the target holds (its ramp goes on) but the dither keeps the stars moving
+    last = plain.outputs["command"][-1]
+    dithered.feed("estimate", est(300_000, 0.0, 0.0, valid=False), at_us=300_000)
+    held = dithered.outputs["command"][-1]
+    phase = 2 * np.pi * 5.0 * 0.3
+    ramp_um = last.vx_um_s * 0.05
+    assert held.x_um == pytest.approx(last.x_um + ramp_um + np.cos(phase))
+    assert held.y_um == pytest.approx(last.y_um + np.sin(phase))
+    assert held.seq == dithered.outputs["command"][-2].seq + 1
+
+
+def test_the_stage_an_estimate_saw_is_its_mean_over_the_event_window():
+    h = BlockHarness(PointingPid, {"kp": 1.0, "stage_window_ms": 100.0})
+    # the stage was at 0 for the first half of the window and at 2 um for the second
+    h.feed("stage", StageState(t_us=0, x_um=0.0, y_um=0.0))
+    h.feed("stage", StageState(t_us=100_000, x_um=2.0, y_um=0.0))
+    h.feed("estimate", est(100_000, 0.0, 0.0), at_us=150_000)
+    assert h.outputs["command"][-1].x_um == pytest.approx(1.0)
+    point = BlockHarness(PointingPid, {"kp": 1.0})
+    point.feed("stage", StageState(t_us=0, x_um=0.0, y_um=0.0))
+    point.feed("stage", StageState(t_us=100_000, x_um=2.0, y_um=0.0))
+    point.feed("estimate", est(100_000, 0.0, 0.0), at_us=150_000)
+    assert point.outputs["command"][-1].x_um == pytest.approx(2.0)
+
+
+def test_without_estimates_the_ramp_coasts_a_while_then_stops_where_it_got_to():
+    h = BlockHarness(PointingPid, {"kp": 1.0, "coast_ms": 500.0})
+    h.feed("estimate", est(100_000, 0.0, 0.0, vx=2.0), at_us=100_000)
+    first = h.outputs["command"][-1]
+    assert first.vx_um_s == pytest.approx(9.72)
+    h.feed("estimate", est(300_000, 0.0, 0.0, valid=False), at_us=400_000)
+    assert len(h.outputs["command"]) == 1  # a short loss: the ramp goes on
+    h.feed("estimate", est(500_000, 0.0, 0.0, valid=False), at_us=700_000)
+    stop = h.outputs["command"][-1]
+    assert (stop.vx_um_s, stop.vy_um_s) == (0.0, 0.0)
+    assert stop.x_um == pytest.approx(first.x_um + 9.72 * 0.6)
+    h.feed("estimate", est(700_000, 0.0, 0.0, valid=False), at_us=900_000)
+    assert len(h.outputs["command"]) == 2  # stopped: nothing more to say

@@ -70,3 +70,21 @@ def test_invalid_measurements_pass_through_as_invalid():
     h = BlockHarness(TranslationKalmanFilter)
     h.feed("measurement", meas(0, 0.0, 0.0, valid=False))
     assert not h.outputs["state"][-1].valid
+
+
+def test_the_stage_motion_an_estimate_saw_is_averaged_over_its_event_window():
+    """A stage that moved halfway through a 100 ms event window shifted what that window
+    saw by half its move: the filter's control input says the same."""
+    from ultrafine.blocks.messages.stage import StageState
+
+    h = BlockHarness(
+        TranslationKalmanFilter, {"q_px_s2": 1e-6, "adapt_rate": 0.0, "stage_window_ms": 100.0}
+    )
+    h.feed("stage", StageState(t_us=0, x_um=0.0, y_um=0.0))
+    for k in range(20):
+        h.feed("measurement", meas(k * 100_000, 0.0, 0.0))
+    h.feed("stage", StageState(t_us=2_000_000, x_um=9.72, y_um=0.0))  # +2 px of image
+    h.feed("measurement", meas(2_000_000, -1.0, 0.0))  # window 1.95 .. 2.05 s: half of it
+    assert h.outputs["state"][-1].x_px == pytest.approx(-1.0, abs=0.01)
+    h.feed("measurement", meas(2_100_000, -2.0, 0.0))
+    assert h.outputs["state"][-1].x_px == pytest.approx(-2.0, abs=0.01)

@@ -1,0 +1,55 @@
+# A realistic exposure (issue 5): no paper trajectory, but what a small satellite's ADCS
+# leaves behind, slow drift of tens of arcsec over the exposure plus reaction-wheel
+# harmonics at 40-120 Hz of 1-3 arcsec, held by the flexure stage in a 500 Hz loop.
+# ASTERIA's on-orbit figure to beat: 0.5 arcsec RMS over a 20-minute exposure.
+name: sim-closed-loop-realistic
+clock: virtual
+seed: "${seed}"
+duration_s: "${duration_s}"
+vars:
+  duration_s: {default: 1200.0, min: 0, doc: "graph time to simulate (20 minutes)"}
+  seed: {default: 1, doc: "random seed"}
+  ra_deg: {default: 30.0, doc: "boresight right ascension (deg)"}
+  dec_deg: {default: 30.0, doc: "boresight declination (deg)"}
+  drift_arcsec_s: {default: 0.05, doc: "ADCS drift rate (60 arcsec over 20 minutes)"}
+  wander_arcsec: {default: 15.0, min: 0, doc: "ADCS limit cycle amplitude (100 s period)"}
+  wheel_47_arcsec: {default: 2.0, min: 0, doc: "reaction-wheel harmonic at 47 Hz, per axis"}
+  wheel_83_arcsec: {default: 1.5, min: 0, doc: "reaction-wheel harmonic at 83 Hz, per axis"}
+  wheel_118_arcsec: {default: 1.0, min: 0, doc: "reaction-wheel harmonic at 118 Hz, per axis"}
+  loop_hz: {default: 500.0, min: 1, max: 2000, doc: "control loop rate"}
+  window_ms: {default: 200.0, min: 0, doc: "sliding event window per estimate"}
+  dither_um: {default: 0.7, min: 0, doc: "radius of the circular stage dither (0: off)"}
+  dither_hz: {default: 5.0, min: 0.1, doc: "dither frequency"}
+blocks:
+  - name: pointing
+    type: PointingDisturbance
+    params:
+      components:
+        - {kind: linear, speed_arcsec_s: "${drift_arcsec_s}", angle_deg: 30.0}
+        - {kind: sine, freq_hz: 0.01, amplitude_x_arcsec: "${wander_arcsec}", amplitude_y_arcsec: "${wander_arcsec}"}
+        - {kind: random_walk, sigma_arcsec_per_sqrt_s: 0.2, rate_hz: 100.0}
+        - {kind: sine, freq_hz: 47.0, amplitude_x_arcsec: "${wheel_47_arcsec}", amplitude_y_arcsec: "${wheel_47_arcsec}", phase_y_deg: 90.0}
+        - {kind: sine, freq_hz: 83.0, amplitude_x_arcsec: "${wheel_83_arcsec}", amplitude_y_arcsec: "${wheel_83_arcsec}", phase_x_deg: 30.0, phase_y_deg: 150.0}
+        - {kind: sine, freq_hz: 118.0, amplitude_x_arcsec: "${wheel_118_arcsec}", amplitude_y_arcsec: "${wheel_118_arcsec}", phase_x_deg: 60.0, phase_y_deg: 10.0}
+  - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
+  - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}
+  - {name: hot_pixels, type: HotPixelFilter}
+  - {name: median, type: MedianFilter}
+  - {name: detector, type: StarDetector}
+  - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
+  - {name: pid, type: PointingPid, params: {kp: 1.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}"}}
+  - {name: stage, type: SimulatedStage, params: {model: flexure}}
+  - {name: evaluation, type: ClosedLoopEvaluation}
+connections:
+  - {from: pointing.drift, to: camera.drift}
+  - {from: camera.events, to: batcher.packets}
+  - {from: batcher.frame, to: hot_pixels.frame}
+  - {from: hot_pixels.out, to: median.frame}
+  - {from: median.out, to: detector.frame}
+  - {from: detector.stars, to: tracker.stars}
+  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
+  - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
+  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}
+  - {from: camera.truth, to: evaluation.truth}
