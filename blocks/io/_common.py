@@ -10,13 +10,14 @@ from .errors import EventFileError
 TRIGGER_DTYPE = np.dtype([("p", "u1"), ("id", "u1"), ("t", "<i8")])
 
 
-def ffill_at(mask: np.ndarray, values: np.ndarray, init, at: np.ndarray) -> np.ndarray:
-    """At each index in ``at``: the latest of ``values`` (one per True in ``mask``) at or
-    before it, or ``init`` where there is none yet."""
+def ffill_at(mask: np.ndarray, values: np.ndarray, init, at: np.ndarray | None) -> np.ndarray:
+    """At each index in ``at`` (None: at every index): the latest of ``values`` (one per True
+    in ``mask``) at or before it, or ``init`` where there is none yet."""
     ext = np.empty(len(values) + 1, dtype=np.result_type(values.dtype, np.asarray(init).dtype))
     ext[0] = init
     ext[1:] = values
-    return ext[np.cumsum(mask)[at]]
+    ordinal = np.cumsum(mask, dtype=np.int32 if len(mask) < 2**31 - 1 else np.int64)
+    return ext.take(ordinal if at is None else ordinal.take(at))
 
 
 def check_geometry(path, x, y, width, height, offset_of) -> None:
