@@ -22,6 +22,7 @@ BENCHES = {
     "pipeline": "ultrafine.tools.bench_pipeline",
     "loop": "ultrafine.tools.bench_loop",
     "decode": "ultrafine.tools.bench_decode",
+    "link": "ultrafine.tools.bench_link",
     "open-loop": "ultrafine.tools.open_loop_results",
     "closed-loop": "ultrafine.tools.closed_loop_results",
 }
@@ -75,10 +76,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     if graph is None:
         return 2
     out_dir = Path(args.out) if args.out else default_out_dir(graph)
-    outcome = run_graph(graph, out_dir, quiet=args.quiet)
+    if args.host is not None:
+        if args.host not in graph.hosts:
+            known = ", ".join(graph.hosts) or "none: it has no hosts: section"
+            return _usage_error(f"--host {args.host}: {args.graph} has hosts {known}")
+        from .hosts_run import run_host
+
+        outcome = run_host(graph, args.host, out_dir, wait_s=args.wait_s, record=bool(args.record))
+    else:
+        outcome = run_graph(graph, out_dir, quiet=args.quiet)
     metrics = json.loads((out_dir / "metrics.json").read_text())
     if not args.quiet:
-        print(summary_table(outcome.run, metrics))
+        from .link_stats import format_links
+
+        print(summary_table(outcome.run, metrics) + format_links(outcome.run))
     print(f"results in {out_dir}", file=sys.stderr)
     return outcome.exit_code
 
@@ -176,6 +187,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="BLOCK.PORT",
         help="record this output to recording.mcap in the run folder ('all': every output)",
+    )
+    p.add_argument(
+        "--host",
+        metavar="NAME",
+        help="run only this host's blocks of a graph with hosts: (docs/deployment.md)",
+    )
+    p.add_argument(
+        "--wait-s",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="with --host: how long to wait for the other hosts before giving up",
     )
     p.set_defaults(fn=cmd_run)
 

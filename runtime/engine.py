@@ -19,6 +19,7 @@ import numpy as np
 from .block import Block
 from .edges import Inbox
 from .graph import Graph
+from .link_stats import LinkStats
 from .scheduler import RealtimeClock, Scheduler, VirtualClock
 from .seeding import block_rng
 from .stats import DurationHistogram
@@ -94,6 +95,8 @@ class ProcessEngine:
         self.inboxes: list[Inbox] = []
         self.wall_s = 0.0
         self.end_graph_s: float | None = None
+        self.links: dict[str, LinkStats] = {}  # latency and losses per remote output
+        self.clock_offset_ns = 0  # remote wall clock minus ours (hosts_link's estimate)
         for name, spec in self.specs.items():
             self.blocks[name] = self._guard(
                 name, "constructor", lambda s=spec: s.cls(s.name, s.params, context=self.context)
@@ -109,6 +112,8 @@ class ProcessEngine:
 
     # ---- wiring -------------------------------------------------------------------------
     def _wire(self) -> None:
+        here = {b.host for b in self.specs.values()}
+        self._same_host = {b.name for b in self.graph.blocks.values() if b.host in here}
         remote_outputs: dict[tuple[str, str], bool] = {}  # (block, port) -> needs lossless
         remote_inputs: dict[tuple[str, str], list[Inbox]] = {}
         for edge in self.graph.edges:
@@ -125,8 +130,9 @@ class ProcessEngine:
             if src_here and dst_here:
                 self.blocks[edge.src]._outputs[edge.src_port].connect(inbox.push)
             elif src_here:
-                key = (edge.src, edge.src_port)
-                remote_outputs[key] = remote_outputs.get(key, False) or edge.policy == "queue"
+                key = (edge.src, edge.src_port)  # another host must never stall this one
+                lossless = edge.policy == "queue" and edge.dst in self._same_host
+                remote_outputs[key] = remote_outputs.get(key, False) or lossless
             elif dst_here:
                 remote_inputs.setdefault((edge.src, edge.src_port), []).append(inbox)
         for block, port in self.graph.expose:
@@ -141,13 +147,19 @@ class ProcessEngine:
             self.blocks[block]._outputs[port].connect(lambda msg, put=put: put(encode(msg)))
         for (block, port), inboxes in remote_inputs.items():
             self.transport.subscribe(
-                topic_key(self.graph, block, port), self._receiver(f"{block}.{port}", inboxes)
+                topic_key(self.graph, block, port),
+                self._receiver(f"{block}.{port}", inboxes),
+                with_sent=True,
             )
 
     def _receiver(self, label: str, inboxes: list[Inbox]):
         post = self.scheduler.post
+        stats = self.links[label] = LinkStats()
+        wall = time.time_ns
 
-        def receive(payload: bytes) -> None:  # runs on a transport thread
+        def receive(payload: bytes, sent: tuple[int, int] | None = None) -> None:  # zenoh thread
+            if sent is not None:  # the sender's wall time, put on our clock by the offset
+                post(stats.add, (wall() - sent[0] + self.clock_offset_ns, sent[1]))
             try:
                 msg = decode(payload)
             except WireError as exc:
@@ -193,7 +205,10 @@ class ProcessEngine:
         period_us = 1e6 / block.timer_rate_hz(method)
         call = self._timed(block.name, method, getattr(block, method))
         sched, clock, name = self.scheduler, self.clock, block.name
-        state = {"k": 0}
+        # a host that joins a running graph starts at the first tick from now, not at 0
+        late = clock.now_us() >= period_us and clock.realtime  # a whole period late
+        k0 = int(-(-clock.now_us() // period_us)) if late else 0
+        state = {"k": k0}
 
         def tick(t_us: int) -> None:
             call(t_us)
@@ -209,7 +224,8 @@ class ProcessEngine:
             state["k"] = k
             sched.call_at(due, tick, due)
 
-        sched.call_at(0, tick, 0)
+        first = int(round(k0 * period_us))
+        sched.call_at(first, tick, first)
 
     # ---- running -------------------------------------------------------------------------
     def run(self, duration_s: float | None = None) -> None:
@@ -225,7 +241,8 @@ class ProcessEngine:
                     return
             for block in self.blocks.values():
                 for method in block.TIMERS:
-                    self._schedule_timer(block, method)
+                    if block.timer_rate_hz(method) > 0:  # a rate of 0 turns a timer off
+                        self._schedule_timer(block, method)
             if self.clock.realtime:
                 watchdog = threading.Thread(target=self._watch, daemon=True, name="watchdog")
                 watchdog.start()
@@ -286,4 +303,5 @@ class ProcessEngine:
             "cycle_slips": self.slips,
             "blocked": self.blocked,
             "edges": {i.edge.label: i.counters.to_json() for i in self.inboxes},
+            "links": {k: s.to_json() for k, s in self.links.items() if s.received},
         }

@@ -29,6 +29,7 @@ class BlockSpec:
     params: dict[str, Any]
     process: str = DEFAULT_PROCESS
     line: int = 0
+    host: str | None = None  # the graph's host that runs it (``hosts:``); None without hosts
 
 
 @dataclasses.dataclass
@@ -73,6 +74,35 @@ class ProcessSpec:
 
 
 @dataclasses.dataclass
+class HostSpec:
+    """One machine of a distributed graph and the zenoh settings of its gateway session.
+
+    ``mode`` is ``peer`` (the gateway listens and connects directly) or ``client`` (it and
+    the host's processes attach to the zenoh ``router``). ``lease_ms`` bounds how long a
+    silent link is kept before the session is dropped and re-dialled.
+    """
+
+    name: str
+    mode: str = "peer"
+    listen: list[str] = dataclasses.field(default_factory=list)
+    connect: list[str] = dataclasses.field(default_factory=list)
+    router: str | None = None
+    lease_ms: int = 3000
+    record: bool = False
+    line: int = 0
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "mode": self.mode,
+            "listen": self.listen,
+            "connect": self.connect,
+            "router": self.router,
+            "lease_ms": self.lease_ms,
+            "record": self.record,
+        }
+
+
+@dataclasses.dataclass
 class Graph:
     """A validated graph with vars substituted and overrides applied."""
 
@@ -89,6 +119,7 @@ class Graph:
     overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
     expose: list[tuple[str, str]] = dataclasses.field(default_factory=list)
     record: RecordSpec | None = None  # output ports written to an MCAP recording
+    hosts: dict[str, HostSpec] = dataclasses.field(default_factory=dict)
 
     @property
     def needs_transport(self) -> bool:
@@ -96,6 +127,14 @@ class Graph:
 
     def blocks_in(self, process: str) -> list[BlockSpec]:
         return [b for b in self.blocks.values() if b.process == process]
+
+    def processes_on(self, host: str) -> list[str]:
+        """The processes whose blocks run on ``host`` (every process without hosts)."""
+        return [p for p in self.processes if any(b.host == host for b in self.blocks_in(p))]
+
+    def cross_host_edges(self) -> list[EdgeSpec]:
+        """The edges whose two ends run on different hosts."""
+        return [e for e in self.edges if self.blocks[e.src].host != self.blocks[e.dst].host]
 
     def resolved(self) -> dict[str, Any]:
         """A JSON-able description of the graph as it runs (for run.json)."""
@@ -111,7 +150,13 @@ class Graph:
             "expose": [f"{b}.{p}" for b, p in self.expose],
             "record": self.record.to_json() if self.record else None,
             "blocks": [
-                {"name": b.name, "type": b.type, "process": b.process, "params": b.params}
+                {
+                    "name": b.name,
+                    "type": b.type,
+                    "process": b.process,
+                    "params": b.params,
+                    **({"host": b.host} if b.host else {}),
+                }
                 for b in self.blocks.values()
             ],
             "connections": [
@@ -129,4 +174,5 @@ class Graph:
             "processes": {
                 p.name: {"listen": p.listen, "connect": p.connect} for p in self.processes.values()
             },
+            **({"hosts": {h.name: h.to_json() for h in self.hosts.values()}} if self.hosts else {}),
         }

@@ -16,6 +16,8 @@ The schema (see docs/graphs.md)::
       - {from: src.out, to: [gain.inp], policy: latest, max_age_ms: 5}
     processes:
       main: {listen: ["tcp/127.0.0.1:7447"], connect: []}
+    hosts:                     # optional: machines (docs/deployment.md); then host: on blocks
+      jetson: {mode: peer, listen: ["tcp/10.0.0.2:7447"], connect: ["tcp/10.0.0.1:7447"]}
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from typing import Any
 from . import registry
 from .graph import DEFAULT_PROCESS, BlockSpec, EdgeSpec, Graph, ProcessSpec
 from .graph_edges import load_edges, resolve_port
+from .graph_hosts import load_hosts
 from .graph_problems import GraphError, Problem, suggest
 from .graph_record import load_record
 from .graph_vars import load_vars, substitute
@@ -46,8 +49,9 @@ TOP_KEYS = (
     "expose",
     "record",
     "description",
+    "hosts",
 )
-BLOCK_KEYS = ("name", "type", "params", "process", "doc")
+BLOCK_KEYS = ("name", "type", "params", "process", "doc", "host")
 
 
 class _Loader:
@@ -56,6 +60,7 @@ class _Loader:
         self.problems: list[Problem] = []
         self.broken: set[str] = set()  # blocks whose type could not be resolved
         self.wired_inputs: set[tuple[str, str]] = set()
+        self.host_lines: dict[str, int] = {}  # block -> line of its host: key
 
     def error(self, line: int, message: str) -> None:
         self.problems.append(Problem(str(self.path), line, message))
@@ -108,11 +113,17 @@ class _Loader:
             params = substitute(self, dict(raw), values, params_line)
             params.update(param_overrides.pop(name, {}))
             resolved = self.check_params(name, cls, params, raw, params_line)
-            process = item.get("process", DEFAULT_PROCESS)
+            host = item.get("host")
+            if host is not None and (not isinstance(host, str) or not host.isidentifier()):
+                self.error(item.line("host"), f"block {name!r}: host must be an identifier")
+                host = None
+            if host is not None:
+                self.host_lines[name] = item.line("host")
+            process = item.get("process", host or DEFAULT_PROCESS)  # a host's own process
             if not isinstance(process, str) or not process.isidentifier():
                 self.error(item.line("process"), f"block {name!r}: process must be an identifier")
                 process = DEFAULT_PROCESS
-            blocks[name] = BlockSpec(name, type_, cls, resolved, process, line)
+            blocks[name] = BlockSpec(name, type_, cls, resolved, process, line, host)
         for name, extra in param_overrides.items():
             for param in extra:
                 self.error(
@@ -224,6 +235,7 @@ def load_graph(
             + ": give one connection of the cycle delay_ms > 0 or hold: true",
         )
     processes = _load_processes(ld, doc, blocks)
+    hosts = load_hosts(ld, doc, blocks, values)
     expose = _load_expose(ld, doc, blocks, extra_expose or [])
     record = load_record(ld, doc, blocks, extra_record or [])
     if record is not None and len(processes) > 1:  # the supervisor records them over zenoh
@@ -259,6 +271,7 @@ def load_graph(
         overrides=overrides,
         expose=expose,
         record=record,
+        hosts=hosts,
     )
 
 

@@ -17,8 +17,9 @@ from typing import Any, TextIO
 
 from .engine import BlockFailure, ProcessEngine
 from .graph import Graph
+from .link_stats import merge_links
 from .progress import ProgressLine
-from .results import write_run
+from .results import _write_json, write_run
 from .supervisor import plan_endpoints, run_processes
 from .transport import ZenohTransport
 
@@ -76,14 +77,7 @@ def run_graph(
     if len(graph.processes) == 1:
         reports, user_stop = _run_here(graph, out_dir, progress, problems, handler_deadline_ms)
     else:
-        job = {
-            "graph_path": str(graph.path),
-            "overrides": graph.overrides,
-            "seed": graph.seed,
-            "duration_s": graph.duration_s,
-            "handler_deadline_ms": handler_deadline_ms,
-            "expose": [f"{b}.{p}" for b, p in graph.expose],
-        }
+        job = {**job_base(graph), "handler_deadline_ms": handler_deadline_ms}
         recorder = None
         if graph.record is not None:  # recorded over zenoh by this, the supervising process
             from .recording_remote import RemoteRecorder
@@ -113,7 +107,22 @@ def run_graph(
     else:
         status = "ok"
     run = write_run(out_dir, graph, reports, wall_s, status, problems, started_utc=started)
+    links = merge_links(reports)
+    if links:  # latency over zenoh per remote output (docs/deployment.md)
+        run["links"] = links
+        _write_json(out_dir / "run.json", run)
     return RunOutcome(1 if status == "failed" else 0, run, out_dir)
+
+
+def job_base(graph: Graph) -> dict[str, Any]:
+    """What every child process of a run needs to load its share of ``graph``."""
+    return {
+        "graph_path": str(graph.path),
+        "overrides": graph.overrides,
+        "seed": graph.seed,
+        "duration_s": graph.duration_s,
+        "expose": [f"{b}.{p}" for b, p in graph.expose],
+    }
 
 
 def _run_here(

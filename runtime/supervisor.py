@@ -48,6 +48,7 @@ class Child:
     def __init__(self, name: str, proc: subprocess.Popen, status_r: int, blocks: list[str]):
         self.name, self.proc, self.blocks = name, proc, blocks
         self.ready = threading.Event()
+        self.unmatched: list[str] = []  # publishers without a subscriber at the start
         self.report: dict[str, Any] | None = None
         self.error: str | None = None
         self.progress: dict[str, Any] = {}
@@ -63,6 +64,7 @@ class Child:
                     continue
                 kind = event.get("event")
                 if kind == "ready":
+                    self.unmatched = event.get("unmatched", [])
                     self.ready.set()
                 elif kind == "progress":
                     self.progress = event
@@ -95,22 +97,32 @@ def run_processes(
     stop_requested: Callable[[], bool],
     on_progress: Callable[[float, int], None] | None = None,
     extra_connect: list[str] | None = None,
+    *,
+    plan: dict[str, tuple[list[str], list[str]]] | None = None,
+    start: Callable[[list[Child]], tuple[int, int]] | None = None,
+    keep_going: bool = False,
+    ready_timeout_s: float = 60.0,
 ) -> tuple[list[dict[str, Any]], list[str]]:
     """Run every process of ``graph`` as a child; return (reports, problems).
-    ``extra_connect``: endpoints every child also connects to (the supervisor's recorder)."""
+    ``extra_connect``: endpoints every child also connects to (the supervisor's recorder).
+    A host of a distributed graph (runtime/hosts_run.py) gives its own ``plan`` (its
+    processes only), ``start`` (the handshake with the other hosts: returns t0 in this
+    host's monotonic ns and the clock offset, or raises RuntimeError) and ``keep_going``
+    (a child that dies is reported, the others run on)."""
     plan = {
         name: (listen, connect + list(extra_connect or []))
-        for name, (listen, connect) in plan_endpoints(graph).items()
+        for name, (listen, connect) in (plan or plan_endpoints(graph)).items()
     }
-    for name, (listen, _) in plan.items():
-        print(f"ultrafine: process {name} zenoh listening on {', '.join(listen)}", file=sys.stderr)
+    for name, (listen, connect) in plan.items():
+        where = f"listening on {', '.join(listen)}" if listen else f"via {', '.join(connect)}"
+        print(f"ultrafine: process {name} zenoh {where}", file=sys.stderr)
     children: list[Child] = []
     problems: list[str] = []
     out_dir.mkdir(parents=True, exist_ok=True)
     try:
         for name, (listen, connect) in plan.items():
             children.append(_spawn(graph, name, listen, connect, job_base, out_dir))
-        deadline = time.monotonic() + 60.0
+        deadline = time.monotonic() + ready_timeout_s
         for child in children:
             while not child.ready.wait(0.05):
                 if stop_requested() or time.monotonic() > deadline:
@@ -120,21 +132,31 @@ def run_processes(
                 problems.append(child.error or child.describe_exit() + " before the start")
         if problems or stop_requested():
             return [], problems or ["stopped before the start"]
-        t0_ns = time.monotonic_ns() + 50_000_000  # everyone starts on the same tick
+        t0_ns, offset_ns = time.monotonic_ns() + 50_000_000, 0  # all start on the same tick
+        if start is not None:
+            try:
+                t0_ns, offset_ns = start(children)
+            except RuntimeError as exc:
+                return [], [str(exc)]
         for child in children:
-            child.send(f"go {t0_ns}")
+            child.send(f"go {t0_ns} {offset_ns}")
         print(f"ultrafine: {len(children)} processes running", file=sys.stderr, flush=True)
+        gone: set[str] = set()
         while True:
             if stop_requested():
                 break
             dead = [c for c in children if c.proc.poll() is not None]
-            if dead:
-                for child in dead:
-                    child.finish()
-                    if child.proc.returncode != 0 or child.report is None:
-                        problems.append(child.describe_exit())
-                if problems or len(dead) == len(children):
-                    break
+            for child in dead:
+                if child.name in gone:
+                    continue
+                gone.add(child.name)
+                child.finish()
+                if child.proc.returncode != 0 or child.report is None:
+                    problems.append(child.describe_exit())
+                    if keep_going and len(gone) < len(children):
+                        print(f"ultrafine: {problems[-1]}; the others run on", file=sys.stderr)
+            if (problems and not keep_going) or len(gone) == len(children):
+                break
             if on_progress is not None:
                 times = [c.progress.get("graph_time_s", 0.0) for c in children]
                 on_progress(min(times), sum(c.progress.get("messages", 0) for c in children))

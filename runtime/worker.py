@@ -2,8 +2,8 @@
 
 Protocol with the supervisor: the job comes as a JSON file named on the command line;
 the child writes JSON lines to the status pipe (``ready``, ``progress``, ``done``) and
-reads ``go <t0_ns>`` then, at any time, ``stop`` from its stdin. End of stdin (the
-supervisor died) stops the run too, so no child outlives its supervisor.
+reads ``go <t0_ns> [<clock offset ns>]`` then, at any time, ``stop`` from its stdin. End
+of stdin (the supervisor died) stops the run too, so no child outlives its supervisor.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .engine import ProcessEngine
+from .hosts_keys import alive_key
 from .loader import GraphError, load_graph
 from .transport import ZenohTransport
 
@@ -43,18 +44,22 @@ def main(argv: list[str] | None = None) -> int:
     except GraphError as exc:
         _emit(fd, {"event": "error", "message": str(exc)})
         return 2
-    transport = ZenohTransport(job["listen"], job["connect"])
+    transport = ZenohTransport(job["listen"], job["connect"], job.get("mode", "peer"))
     engine = None
     try:
         engine = _build(graph, job, transport, fd)
         if engine is None:
             return 1
-        unmatched = transport.wait_matched(job.get("match_timeout_s", 20.0))
+        for block in engine.specs.values():  # seen by the other hosts (docs/deployment.md)
+            if block.host is not None:
+                transport.announce(alive_key(graph, block.host, block.name))
+        unmatched = transport.wait_matched(job.get("match_timeout_s", 20.0), job.get("match_keys"))
         _emit(fd, {"event": "ready", "unmatched": unmatched})
         line = sys.stdin.readline().split()
         if not line or line[0] != "go":
             return 0
         engine.clock.t0_ns = int(line[1])
+        engine.clock_offset_ns = int(line[2]) if len(line) > 2 else 0
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda s, _f: engine.scheduler.request_stop(signal.Signals(s).name))
         threading.Thread(target=_watch_stdin, args=(engine,), daemon=True).start()
