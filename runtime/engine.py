@@ -142,8 +142,15 @@ class ProcessEngine:
             raise RuntimeError(
                 f"process {self.process!r} has edges to other processes but no transport"
             )
+        remote_hosts = {  # outputs read on another host: batched, never blocking
+            (e.src, e.src_port) for e in self.graph.edges if e.dst not in self._same_host
+        }
         for (block, port), lossless in remote_outputs.items():
-            put = self.transport.publisher(topic_key(self.graph, block, port), lossless=lossless)
+            put = self.transport.publisher(
+                topic_key(self.graph, block, port),
+                lossless=lossless,
+                express=(block, port) not in remote_hosts,
+            )
             self.blocks[block]._outputs[port].connect(lambda msg, put=put: put(encode(msg)))
         for (block, port), inboxes in remote_inputs.items():
             self.transport.subscribe(

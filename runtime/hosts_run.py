@@ -54,6 +54,7 @@ def run_host(
         "mode": link.child_mode,
         "match_timeout_s": wait_s,
         "match_keys": keys,
+        "lease_ms": graph.hosts[host].lease_ms,
     }
     plan = {p: ([], link.child_connect) for p in graph.processes_on(host)}
     listen = ", ".join(graph.hosts[host].listen) or "(no listen endpoint)"

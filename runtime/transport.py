@@ -20,6 +20,7 @@ from collections.abc import Callable
 import zenoh
 
 _SENT = struct.Struct("<qQ")  # attachment: the publisher's time.time_ns() at put, seq
+HOST_QUEUE_BATCHES = 16
 RETRY = {"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor": 2}
 
 
@@ -36,6 +37,8 @@ def session_config(
         cfg.insert_json5("transport/link/tx/lease", json.dumps(int(lease_ms)))
         cfg.insert_json5("transport/link/tx/keep_alive", "4")
         cfg.insert_json5("connect/retry", json.dumps(RETRY))
+        # room for a burst (a stalled receiver, a slow link) before non-blocking puts drop
+        cfg.insert_json5("transport/link/tx/queue/size/data", str(HOST_QUEUE_BATCHES))
     return cfg
 
 
@@ -59,11 +62,14 @@ class ZenohTransport:
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._declared: list = []  # subscribers, queryables, tokens: undeclared on close
 
-    def publisher(self, key: str, lossless: bool) -> Callable[[bytes | bytearray], None]:
-        """A put function for ``key``; lossless edges block on congestion, others drop.
-        Every sample carries the sender's wall time and a sequence number as attachment."""
+    def publisher(
+        self, key: str, lossless: bool, express: bool = True
+    ) -> Callable[[bytes | bytearray], None]:
+        """A put function for ``key``; lossless edges block on congestion, others drop;
+        ``express: False`` lets zenoh batch samples (edges to other hosts). Every sample
+        carries the sender's wall time and a sequence number as attachment."""
         congestion = zenoh.CongestionControl.BLOCK if lossless else zenoh.CongestionControl.DROP
-        pub = self.session.declare_publisher(key, congestion_control=congestion, express=True)
+        pub = self.session.declare_publisher(key, congestion_control=congestion, express=express)
         self._publishers[key] = pub
         put, pack, now, seq = pub.put, _SENT.pack, time.time_ns, itertools.count()
         return lambda payload: put(payload, attachment=pack(now(), next(seq)))

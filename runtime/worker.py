@@ -44,7 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     except GraphError as exc:
         _emit(fd, {"event": "error", "message": str(exc)})
         return 2
-    transport = ZenohTransport(job["listen"], job["connect"], job.get("mode", "peer"))
+    transport = ZenohTransport(
+        job["listen"], job["connect"], job.get("mode", "peer"), lease_ms=job.get("lease_ms")
+    )
     engine = None
     try:
         engine = _build(graph, job, transport, fd)

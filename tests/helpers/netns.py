@@ -1,0 +1,153 @@
+"""Two hosts on this machine: network namespaces joined by a veth pair (tests of issue 7).
+
+``two_hosts()`` makes namespaces ``uf<pid><n>j`` (the "jetson", 10.77.0.1/24) and
+``...d`` (the "desktop", 10.77.0.2/24) with loopback up and a veth pair between them; no
+route leaves them, and zenoh scouting is off, so no traffic goes anywhere else. Where
+namespaces cannot be made (not root, no ``ip``) it falls back to two processes on
+loopback with distinct ports and says so; link faults then cannot be injected.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+JETSON_IP, DESKTOP_IP = "10.77.0.1", "10.77.0.2"
+_count = itertools.count()
+
+
+def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    return subprocess.run(["ip", *args], capture_output=True, text=True, check=check, timeout=10)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class TwoHosts:
+    """The jetson and desktop hosts: how to start commands in them and break their link."""
+
+    def __init__(self) -> None:
+        tag = f"uf{os.getpid() % 100000}{next(_count)}"
+        self.ns = {"jetson": f"{tag}j", "desktop": f"{tag}d"}
+        self.dev = {"jetson": f"{tag}vj", "desktop": f"{tag}vd"}
+        self.real = False
+        self.why_not = ""
+        try:
+            self._make()
+            self.real = True
+        except (OSError, subprocess.SubprocessError) as exc:
+            self.close()
+            self.why_not = getattr(exc, "stderr", None) or str(exc)
+        if self.real:
+            self.ip = {"jetson": JETSON_IP, "desktop": DESKTOP_IP}
+            self.port = {"jetson": 7447, "desktop": 7447}
+        else:
+            self.ip = {"jetson": "127.0.0.1", "desktop": "127.0.0.1"}
+            self.port = {"jetson": _free_port(), "desktop": _free_port()}
+
+    def _make(self) -> None:
+        j, d = self.ns["jetson"], self.ns["desktop"]
+        _ip("netns", "add", j)
+        _ip("netns", "add", d)
+        _ip("link", "add", self.dev["jetson"], "type", "veth", "peer", "name", self.dev["desktop"])
+        for host, addr in (("jetson", JETSON_IP), ("desktop", DESKTOP_IP)):
+            ns, dev = self.ns[host], self.dev[host]
+            _ip("link", "set", dev, "netns", ns)
+            _ip("-n", ns, "addr", "add", f"{addr}/24", "dev", dev)
+            _ip("-n", ns, "link", "set", dev, "up")
+            _ip("-n", ns, "link", "set", "lo", "up")
+
+    def sets(self) -> list[str]:
+        """The --set arguments pointing a graph's endpoints at these hosts."""
+        return [
+            "--set", f"jetson_ip={self.ip['jetson']}",
+            "--set", f"desktop_ip={self.ip['desktop']}",
+            "--set", f"jetson_port={self.port['jetson']}",
+            "--set", f"desktop_port={self.port['desktop']}",
+        ]  # fmt: skip
+
+    def prefix(self, host: str) -> list[str]:
+        return ["ip", "netns", "exec", self.ns[host]] if self.real else []
+
+    def start(self, host: str, args: list[str], log: Path) -> subprocess.Popen:
+        """Start ``ultrafine ARGS`` in ``host``'s namespace, output to ``log``."""
+        out = open(log, "w")  # noqa: SIM115 - closed with the process by the caller's wait
+        return subprocess.Popen(
+            self.prefix(host) + CLI + args,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+
+    def link(self, up: bool) -> None:
+        """Take the veth link down (both ends) or bring it back."""
+        for host in ("jetson", "desktop"):
+            _ip("-n", self.ns[host], "link", "set", self.dev[host], "up" if up else "down")
+
+    def netem(self, spec: list[str]) -> str | None:
+        """Apply ``tc qdisc ... netem SPEC`` on both ends; None if done, else why not."""
+        for host in ("jetson", "desktop"):
+            r = subprocess.run(
+                ["ip", "netns", "exec", self.ns[host], "tc", "qdisc", "replace", "dev",
+                 self.dev[host], "root", "netem", *spec],
+                capture_output=True, text=True, timeout=10,
+            )  # fmt: skip
+            if r.returncode != 0:
+                return (r.stderr or r.stdout).strip()
+        return None
+
+    def close(self) -> None:
+        for ns in self.ns.values():
+            _ip("netns", "del", ns, check=False)
+        _ip("link", "del", self.dev["jetson"], check=False)
+
+
+def stop(proc: subprocess.Popen, sig: int = signal.SIGTERM, timeout: float = 15.0) -> int:
+    """Signal ``proc``'s process group and wait for it (SIGKILL after ``timeout``)."""
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            pass
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        return proc.wait(timeout=5)
+
+
+def wait_for(log: Path, text: str, proc: subprocess.Popen, timeout_s: float) -> float:
+    """Wait until ``text`` is in ``log``; return the wall time it was seen. Fails clearly."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if text in log.read_text():
+            return time.time()
+        if proc.poll() is not None:
+            raise AssertionError(f"exited {proc.returncode} before {text!r}:\n{log.read_text()}")
+        time.sleep(0.05)
+    raise AssertionError(f"no {text!r} within {timeout_s} s:\n{log.read_text()}")
+
+
+def kill_host(hosts: TwoHosts, host: str, proc: subprocess.Popen) -> None:
+    """SIGKILL every process of ``host`` at once (its namespace's, or ``proc``'s group)."""
+    pids = []
+    if hosts.real:
+        out = _ip("netns", "pids", hosts.ns[host], check=False).stdout
+        pids = [int(p) for p in out.split()]
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    stop(proc, signal.SIGKILL)
