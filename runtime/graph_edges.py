@@ -6,13 +6,17 @@ from typing import Any
 
 from .graph import BlockSpec, EdgeSpec
 from .graph_problems import suggest
+from .graph_vars import substitute
 from .yamlsrc import LineDict
 
 EDGE_KEYS = ("from", "to", "policy", "capacity", "max_age_ms", "delay_ms", "hold")
 
 
 # ---- connections ------------------------------------------------------------------
-def load_edges(ld, node: Any, blocks: dict[str, BlockSpec]) -> list[EdgeSpec]:
+def load_edges(
+    ld, node: Any, blocks: dict[str, BlockSpec], values: dict[str, Any] | None = None
+) -> list[EdgeSpec]:
+    """The connections; policy values may be ``${var}`` references (resolved from ``values``)."""
     edges: list[EdgeSpec] = []
     if node is None:
         return edges
@@ -27,7 +31,7 @@ def load_edges(ld, node: Any, blocks: dict[str, BlockSpec]) -> list[EdgeSpec]:
         ld.check_keys(item, EDGE_KEYS, "a connection")
         src = resolve_port(ld, item["from"], blocks, "OUTPUTS", item.line("from"))
         targets = item["to"] if isinstance(item["to"], list) else [item["to"]]
-        policy = edge_policy(ld, item)
+        policy = edge_policy(ld, item, values or {})
         for target in targets:
             dst = resolve_port(ld, target, blocks, "INPUTS", item.line("to"))
             if dst is not None:
@@ -84,9 +88,10 @@ def resolve_port(ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: in
     return block, port
 
 
-def edge_policy(ld, item: LineDict) -> dict[str, Any] | None:
+def edge_policy(ld, item: LineDict, values: dict[str, Any]) -> dict[str, Any] | None:
     out: dict[str, Any] = {}
     ok = True
+    item = _substituted(ld, item, values)
     policy = item.get("policy", "queue")
     if policy not in ("queue", "latest"):
         ld.error(item.line("policy"), f"policy must be queue or latest, got {policy!r}")
@@ -126,3 +131,13 @@ def edge_policy(ld, item: LineDict) -> dict[str, Any] | None:
         ld.error(item.line("capacity"), "capacity applies to policy: queue only")
         ok = False
     return out if ok else None
+
+
+def _substituted(ld, item: LineDict, values: dict[str, Any]) -> LineDict:
+    """The edge's settings with ``${var}`` references replaced, lines kept."""
+    out = LineDict()
+    for key, value in item.items():
+        out[key] = substitute(ld, value, values, item.line(key)) if values else value
+    out.lines = dict(getattr(item, "lines", {}))
+    out.start_line = getattr(item, "start_line", 0)
+    return out

@@ -85,6 +85,10 @@ def format_links(run: dict[str, Any]) -> str:
             f"    {label:<{width}}  {s['received']:>9} {s['lost']:>6} {s['p50_ms']:>8.3f} "
             f"{s['p99_ms']:>8.3f} {s['max_ms']:>8.3f}"
         )
-    for event in run.get("link_events") or []:
-        lines.append(f"    event: {event['what']} {'up' if event['alive'] else 'gone'}")
+    events = run.get("link_events") or []
+    for event in events:
+        if event["what"].startswith("host "):
+            lines.append(f"    {event['what']} {'up' if event['alive'] else 'gone'}")
+    if events:
+        lines.append(f"    ({len(events)} liveliness events in run.json link_events)")
     return "\n".join(lines)

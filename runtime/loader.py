@@ -209,7 +209,7 @@ def load_graph(
         for k in ("clock", "seed", "duration_s", "name", "namespace")
     }
     blocks = ld.load_blocks(doc.get("blocks", LineList()), values, param_overrides)
-    edges = load_edges(ld, doc.get("connections"), blocks)
+    edges = load_edges(ld, doc.get("connections"), blocks, values)
 
     clock = top["clock"] or "virtual"
     if clock not in ("virtual", "realtime"):

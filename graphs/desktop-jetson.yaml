@@ -1,0 +1,75 @@
+# The closed loop deployed on two machines (docs/deployment.md). The Jetson beside the
+# camera and the stage runs the whole real-time loop: event source, batcher, denoisers,
+# detector, tracker, Kalman filter, PID and the CANopen stage driver on can0. The desktop
+# (ground station) runs the evaluation and the monitoring: a recording of the loop's
+# signals (with Foxglove JSON mirrors). No edge of the control path crosses the link, so
+# the loop runs on when the desktop goes; the edges to the desktop never block the Jetson.
+# The event source here is the simulator (pointing + camera) standing in for the camera.
+#   jetson:  ultrafine run graphs/desktop-jetson.yaml --host jetson
+#   desktop: ultrafine run graphs/desktop-jetson.yaml --host desktop
+# CI (tests/runtime/test_netns_graphs.py): --set can_interface=virtual
+#   --set simulate_drive=true and namespace addresses for the endpoints.
+name: desktop-jetson
+clock: realtime
+seed: "${seed}"
+duration_s: "${duration_s}"
+vars:
+  duration_s: {default: 20.0, min: 0, doc: "graph time to run"}
+  seed: {default: 1, doc: "random seed"}
+  trajectory: {default: circle, choices: [linear, square, circle, none], doc: "paper Table 3"}
+  noise: {default: 1.0e-8, min: 0, doc: "paper noise level"}
+  loop_hz: {default: 10.0, min: 1, max: 2000, doc: "control loop rate"}
+  stage: {default: stepper, choices: [stepper, flexure], doc: "stage model / drive mode"}
+  can_interface: {default: socketcan, doc: "python-can interface (virtual in CI)"}
+  can_channel: {default: can0, doc: "CAN channel"}
+  simulate_drive: {default: false, doc: "a simulated CiA 402 drive on the bus (CI)"}
+  command_deadline_ms: {default: 200.0, min: 1, doc: "the stage holds after this long without a command"}
+  jetson_ip: {default: 192.168.10.2, doc: "the Jetson's address on the direct link"}
+  desktop_ip: {default: 192.168.10.1, doc: "the desktop's address on the direct link"}
+  jetson_port: {default: 7447, doc: "zenoh port on the Jetson"}
+  desktop_port: {default: 7447, doc: "zenoh port on the desktop"}
+  lease_ms: {default: 3000, min: 100, doc: "a silent link is dropped after this long, then re-dialled"}
+hosts:
+  jetson:
+    mode: peer
+    listen: ["tcp/${jetson_ip}:${jetson_port}"]
+    connect: ["tcp/${desktop_ip}:${desktop_port}"]
+    lease_ms: "${lease_ms}"
+  desktop:
+    mode: peer
+    listen: ["tcp/${desktop_ip}:${desktop_port}"]
+    connect: ["tcp/${jetson_ip}:${jetson_port}"]
+    lease_ms: "${lease_ms}"
+    record: true
+blocks:
+  # Jetson, process perception: the event source and the pipeline up to the tracker
+  - {name: pointing, type: PointingDisturbance, host: jetson, process: perception, params: {trajectory: "${trajectory}", noise: "${noise}"}}
+  - {name: camera, type: EventCameraSim, host: jetson, process: perception, params: {packet_hz: "${loop_hz}"}}
+  - {name: batcher, type: Batcher, host: jetson, process: perception, params: {window_hz: "${loop_hz}"}}
+  - {name: hot_pixels, type: HotPixelFilter, host: jetson, process: perception}
+  - {name: median, type: MedianFilter, host: jetson, process: perception}
+  - {name: detector, type: StarDetector, host: jetson, process: perception}
+  - {name: tracker, type: StarTracker, host: jetson, process: perception, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  # Jetson, process control: estimation, control and the stage driver
+  - {name: kalman, type: TranslationKalmanFilter, host: jetson, process: control, params: {q_px_s2: 100.0}}
+  - {name: pid, type: PointingPid, host: jetson, process: control, params: {kp: 1.0, lead_ms: 0.0}}
+  - {name: stage, type: CanStage, host: jetson, process: control, params: {mode: "${stage}", interface: "${can_interface}", channel: "${can_channel}", simulate_drive: "${simulate_drive}", travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 100.0, command_deadline_ms: "${command_deadline_ms}"}}
+  # desktop: evaluation (and the recording below: the monitoring)
+  - {name: evaluation, type: ClosedLoopEvaluation, host: desktop}
+connections:
+  - {from: pointing.drift, to: camera.drift}
+  - {from: camera.events, to: batcher.packets}
+  - {from: batcher.frame, to: hot_pixels.frame}
+  - {from: hot_pixels.out, to: median.frame}
+  - {from: median.out, to: detector.frame}
+  - {from: detector.stars, to: tracker.stars}
+  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: kalman.state, to: pid.estimate, policy: latest, max_age_ms: 150}
+  - {from: pid.command, to: stage.command, policy: latest, max_age_ms: 100}
+  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage], hold: true}
+  # to the desktop: never blocking the Jetson
+  - {from: kalman.state, to: evaluation.estimate}
+  - {from: pid.command, to: evaluation.command}
+  - {from: stage.state, to: evaluation.stage, hold: true}
+  - {from: camera.truth, to: evaluation.truth}
+record: {ports: [tracker.estimate, kalman.state, pid.command, stage.state], foxglove: true}
