@@ -23,7 +23,8 @@ vars:
   can_interface: {default: socketcan, doc: "python-can interface (virtual in CI)"}
   can_channel: {default: can0, doc: "CAN channel"}
   simulate_drive: {default: false, doc: "a simulated CiA 402 drive on the bus (CI)"}
-  command_deadline_ms: {default: 200.0, min: 1, doc: "the stage holds after this long without a command"}
+  command_deadline_ms: {default: 250.0, min: 1, doc: "the stage holds after this long without a command"}
+  max_age_ms: {default: 300.0, min: 1, doc: "estimates and commands older than this are dropped (counted as stale)"}
   jetson_ip: {default: 192.168.10.2, doc: "the Jetson's address on the direct link"}
   desktop_ip: {default: 192.168.10.1, doc: "the desktop's address on the direct link"}
   jetson_port: {default: 7447, doc: "zenoh port on the Jetson"}
@@ -64,8 +65,8 @@ connections:
   - {from: median.out, to: detector.frame}
   - {from: detector.stars, to: tracker.stars}
   - {from: tracker.estimate, to: kalman.measurement}
-  - {from: kalman.state, to: pid.estimate, policy: latest, max_age_ms: 150}
-  - {from: pid.command, to: stage.command, policy: latest, max_age_ms: 100}
+  - {from: kalman.state, to: pid.estimate, policy: latest, max_age_ms: "${max_age_ms}"}
+  - {from: pid.command, to: stage.command, policy: latest, max_age_ms: "${max_age_ms}"}
   - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage], hold: true}
   # to the desktop: never blocking the Jetson
   - {from: kalman.state, to: evaluation.estimate}
