@@ -22,6 +22,40 @@ CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
 JETSON_IP, DESKTOP_IP = "10.77.0.1", "10.77.0.2"
 _count = itertools.count()
 
+#: A sine source and a gain on the jetson (two processes), statistics on the desktop.
+TWO_HOSTS_GRAPH = """\
+name: two-hosts
+clock: realtime
+seed: 7
+duration_s: "${duration_s}"
+vars:
+  duration_s: 2.0
+  lease_ms: 1000
+  jetson_ip: 127.0.0.1
+  desktop_ip: 127.0.0.1
+  jetson_port: 7447
+  desktop_port: 7448
+hosts:
+  jetson:
+    listen: ["tcp/${jetson_ip}:${jetson_port}"]
+    connect: ["tcp/${desktop_ip}:${desktop_port}"]
+    lease_ms: "${lease_ms}"
+  desktop:
+    listen: ["tcp/${desktop_ip}:${desktop_port}"]
+    connect: ["tcp/${jetson_ip}:${jetson_port}"]
+    lease_ms: "${lease_ms}"
+    record: true
+blocks:
+  - {name: source, type: SineSource, host: jetson,
+     params: {rate_hz: 200.0, freq_hz: 3.0, noise_std: 0.1}}
+  - {name: gain, type: Gain, host: jetson, process: control, params: {k: 2.5}}
+  - {name: stats, type: SignalStats, host: desktop, params: {prefix: out}}
+connections:
+  - {from: source.out, to: gain.inp}
+  - {from: gain.out, to: stats.inp}
+record: [gain.out]
+"""
+
 
 def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     return subprocess.run(["ip", *args], capture_output=True, text=True, check=check, timeout=10)

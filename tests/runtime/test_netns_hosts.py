@@ -11,40 +11,8 @@ import json
 import time
 
 import pytest
+from netns import TWO_HOSTS_GRAPH as GRAPH
 from netns import TwoHosts, stop, wait_for
-
-GRAPH = """\
-name: two-hosts
-clock: realtime
-seed: 7
-duration_s: "${duration_s}"
-vars:
-  duration_s: 2.0
-  lease_ms: 1000
-  jetson_ip: 127.0.0.1
-  desktop_ip: 127.0.0.1
-  jetson_port: 7447
-  desktop_port: 7448
-hosts:
-  jetson:
-    listen: ["tcp/${jetson_ip}:${jetson_port}"]
-    connect: ["tcp/${desktop_ip}:${desktop_port}"]
-    lease_ms: "${lease_ms}"
-  desktop:
-    listen: ["tcp/${desktop_ip}:${desktop_port}"]
-    connect: ["tcp/${jetson_ip}:${jetson_port}"]
-    lease_ms: "${lease_ms}"
-    record: true
-blocks:
-  - {name: source, type: SineSource, host: jetson,
-     params: {rate_hz: 200.0, freq_hz: 3.0, noise_std: 0.1}}
-  - {name: gain, type: Gain, host: jetson, process: control, params: {k: 2.5}}
-  - {name: stats, type: SignalStats, host: desktop, params: {prefix: out}}
-connections:
-  - {from: source.out, to: gain.inp}
-  - {from: gain.out, to: stats.inp}
-record: [gain.out]
-"""
 
 
 @pytest.fixture
