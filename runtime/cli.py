@@ -101,7 +101,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     print(
         f"{args.graph}: ok ({len(graph.blocks)} blocks, {len(graph.edges)} connections, "
         f"{len(graph.processes)} process{'es' if len(graph.processes) != 1 else ''}, "
-        f"clock {graph.clock})"
+        + (f"hosts {', '.join(graph.hosts)}, " if graph.hosts else "")
+        + f"clock {graph.clock})"
     )
     return 0
 
