@@ -17,9 +17,11 @@ vars:
   wheel_83_arcsec: {default: 1.5, min: 0, doc: "reaction-wheel harmonic at 83 Hz, per axis"}
   wheel_118_arcsec: {default: 1.0, min: 0, doc: "reaction-wheel harmonic at 118 Hz, per axis"}
   loop_hz: {default: 500.0, min: 1, max: 2000, doc: "control loop rate"}
-  window_ms: {default: 200.0, min: 0, doc: "sliding event window per estimate"}
+  window_ms: {default: 400.0, min: 0, doc: "sliding event window per estimate (whole dither turns)"}
+  q_px_s2: {default: 1.0, min: 0.001, doc: "Kalman process noise: an ADCS drifts smoothly"}
   dither_um: {default: 0.7, min: 0, doc: "radius of the circular stage dither (0: off)"}
   dither_hz: {default: 5.0, min: 0.1, doc: "dither frequency"}
+  feedforward_gain: {default: 0.3, min: 0, max: 1, doc: "learning rate of the wheel-harmonic feed-forward (0: off)"}
 blocks:
   - name: pointing
     type: PointingDisturbance
@@ -37,17 +39,21 @@ blocks:
   - {name: median, type: MedianFilter}
   - {name: detector, type: StarDetector}
   - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
-  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
-  - {name: pid, type: PointingPid, params: {kp: 1.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}"}}
+  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: "${q_px_s2}", stage_window_ms: "${window_ms}"}}
+  # the wheels' speeds come from the ADCS: their harmonics are learnt from the events
+  # (amplitude and phase) and cancelled by feed-forward, far above the loop's bandwidth
+  - {name: harmonics, type: HarmonicEstimator, params: {freqs_hz: [47.0, 83.0, 118.0], gain: "${feedforward_gain}"}}
+  - {name: pid, type: PointingPid, params: {kp: 1.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", command_hz: 1000.0}}
   - {name: stage, type: SimulatedStage, params: {model: flexure}}
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:
   - {from: pointing.drift, to: camera.drift}
-  - {from: camera.events, to: batcher.packets}
+  - {from: camera.events, to: [batcher.packets, harmonics.events]}
   - {from: batcher.frame, to: hot_pixels.frame}
   - {from: hot_pixels.out, to: median.frame}
   - {from: median.out, to: detector.frame}
-  - {from: detector.stars, to: tracker.stars}
+  - {from: detector.stars, to: [tracker.stars, harmonics.stars]}
+  - {from: harmonics.model, to: pid.harmonics, policy: latest}
   - {from: tracker.estimate, to: kalman.measurement}
   - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
   - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}

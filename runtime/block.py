@@ -80,7 +80,8 @@ def on(port: Input) -> Callable[[Callable], Callable]:
 def every(rate_hz: float | str) -> Callable[[Callable], Callable]:
     """Mark a method as a periodic timer at ``rate_hz`` in graph time.
 
-    ``rate_hz`` is a number or the name of a float parameter of the block. The method is
+    ``rate_hz`` is a number or the name of a float parameter of the block (a parameter
+    set to 0 turns the timer off). The method is
     called as ``method(t_us)`` with the tick's nominal graph time t = 0, 1/rate, 2/rate, ...
     (no drift: tick k is due at round(k * 1e6 / rate) us). In real time the call may come a
     little after its nominal time; ``self.clock.now_us()`` tells the actual time.

@@ -100,9 +100,15 @@ def load(text: str) -> tuple[Any, list[tuple[str, int]]]:
 
 
 def parse_scalar(text: str) -> Any:
-    """Parse a command-line value as a YAML scalar: 1e-8 -> float, true -> bool, abc -> str."""
+    """Parse a command-line value as YAML: 1e-8 -> float, true -> bool, abc -> str; a flow
+    list or mapping written as one (``[47, 83]``, ``{kind: sine}``) is one; anything else
+    that YAML would make a collection or nothing stays the text given."""
     try:
         value, _ = load(text)
     except YamlError:
         return text
-    return text if isinstance(value, (dict, list)) or value is None and text else value
+    stripped = text.strip()
+    flow = (stripped[:1], stripped[-1:]) in (("[", "]"), ("{", "}"))
+    if isinstance(value, (dict, list)):
+        return value if flow else text
+    return text if value is None and text else value

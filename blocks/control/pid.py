@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 
+from ultrafine.blocks.messages.harmonics import HarmonicModel
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.messages.stage_history import mean_position
-from ultrafine.runtime.block import Block, Input, Output, on
+from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param
 
 
@@ -33,6 +34,11 @@ class PointingPid(Block):
         "a slow stage's unfinished moves are not asked for twice",
         required=False,
         keep=512,
+    )
+    harmonics = Input(
+        HarmonicModel,
+        doc="periodic image motion to cancel by feed-forward (reaction-wheel harmonics)",
+        required=False,
     )
     command = Output(StageCommand, doc="absolute stage targets")
     kp = Param(
@@ -77,6 +83,19 @@ class PointingPid(Block):
         25.0, doc="dither frequency (a whole number of turns per event window)", unit="Hz", gt=0
     )
 
+    command_hz = Param(
+        0.0,
+        doc="also send the target at this rate between estimates, so fast feed-forward "
+        "and dither reach the stage smoothly (0: one command per estimate)",
+        unit="Hz",
+        min=0,
+    )
+    feedforward_lead_ms = Param(
+        2.0,
+        doc="harmonics are sent this much ahead: the stage's latency and response",
+        unit="ms",
+        min=0,
+    )
     coast_ms = Param(
         500.0,
         doc="without estimates the target's ramp goes on this long, then stops",
@@ -144,8 +163,21 @@ class PointingPid(Block):
         elif self.dither_um > 0:
             self._send(self.target + self.v_um_s * coasted_s, self.v_um_s)
 
+    @every("command_hz")
+    def resend(self, t_us: int) -> None:
+        """Between estimates: the target where its ramp has got to, with dither and
+        feed-forward as of now."""
+        if self.commands:
+            coasted_s = (self.clock.now_us() - self.target_t_us) / 1e6
+            self._send(self.target + self.v_um_s * coasted_s, self.v_um_s)
+
     def _send(self, target_um: np.ndarray, v_um_s: np.ndarray) -> None:
         now_us = self.clock.now_us()
+        model = self.harmonics.latest
+        if model is not None:  # the stage follows the image: +x px of motion, +x * pitch
+            x, y, vx, vy = model.at(now_us / 1e6 + self.feedforward_lead_ms / 1000)
+            target_um = target_um + self.pitch_um * np.array([x, y])
+            v_um_s = v_um_s + self.pitch_um * np.array([vx, vy])
         if self.dither_um > 0:
             phase = 2 * math.pi * self.dither_hz * now_us / 1e6
             target_um = target_um + self.dither_um * np.array([math.cos(phase), math.sin(phase)])

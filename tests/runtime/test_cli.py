@@ -148,3 +148,13 @@ def test_progress_line_on_a_terminal_and_not_when_quiet(repo, tmp_path):
     assert "median ms" in shown  # the summary table
     quiet = terminal_output("--quiet")
     assert "graph time" not in quiet and "median ms" not in quiet
+
+
+def test_set_values_are_yaml_scalars_or_flow_collections():
+    from ultrafine.runtime.yamlsrc import parse_scalar
+
+    assert parse_scalar("1e-8") == 1e-8 and parse_scalar("true") is True
+    assert parse_scalar("[47, 83.5]") == [47, 83.5]
+    assert parse_scalar("{kind: sine, freq_hz: 80}") == {"kind": "sine", "freq_hz": 80}
+    assert parse_scalar("- a") == "- a"  # block syntax stays text (a path, say)
+    assert parse_scalar("runs/a.raw") == "runs/a.raw"

@@ -1,0 +1,40 @@
+"""A model of periodic image motion (reaction-wheel harmonics) for feed-forward."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ultrafine.runtime.messages import Message, message
+
+
+@message
+class HarmonicModel(Message):
+    """Image motion as a sum of sinusoids: along x,
+    ``sum_k cos_x_px[k] cos(2 pi f_k t) + sin_x_px[k] sin(2 pi f_k t)`` (t in s of graph
+    time), likewise along y. ``freqs_hz`` are the harmonics' frequencies; ``updates`` counts
+    the estimator's refinements so far.
+    """
+
+    freqs_hz: Any = None
+    cos_x_px: Any = None
+    sin_x_px: Any = None
+    cos_y_px: Any = None
+    sin_y_px: Any = None
+    updates: int = 0
+
+    def at(self, t_s: float) -> tuple[float, float, float, float]:
+        """(x_px, y_px, vx_px_s, vy_px_s) of the modelled motion at graph time ``t_s``."""
+        if self.freqs_hz is None or not len(self.freqs_hz):
+            return 0.0, 0.0, 0.0, 0.0
+        w = 2 * np.pi * np.asarray(self.freqs_hz, dtype=float)
+        c, s = np.cos(w * t_s), np.sin(w * t_s)
+        cx, sx = np.asarray(self.cos_x_px), np.asarray(self.sin_x_px)
+        cy, sy = np.asarray(self.cos_y_px), np.asarray(self.sin_y_px)
+        return (
+            float(cx @ c + sx @ s),
+            float(cy @ c + sy @ s),
+            float(w @ (sx * c - cx * s)),
+            float(w @ (sy * c - cy * s)),
+        )
