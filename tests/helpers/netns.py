@@ -18,8 +18,10 @@ import sys
 import time
 from pathlib import Path
 
+from ultrafine.runtime.link_netns import ADDRESSES, VethPair
+
 CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
-JETSON_IP, DESKTOP_IP = "10.77.0.1", "10.77.0.2"
+JETSON_IP, DESKTOP_IP = ADDRESSES
 _count = itertools.count()
 
 #: A sine source and a gain on the jetson (two processes), statistics on the desktop.
@@ -57,10 +59,6 @@ record: [gain.out]
 """
 
 
-def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
-    return subprocess.run(["ip", *args], capture_output=True, text=True, check=check, timeout=10)
-
-
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -71,35 +69,22 @@ class TwoHosts:
     """The jetson and desktop hosts: how to start commands in them and break their link."""
 
     def __init__(self) -> None:
-        tag = f"uf{os.getpid() % 100000}{next(_count)}"
-        self.ns = {"jetson": f"{tag}j", "desktop": f"{tag}d"}
-        self.dev = {"jetson": f"{tag}vj", "desktop": f"{tag}vd"}
+        self.pair = None
         self.real = False
         self.why_not = ""
         try:
-            self._make()
+            self.pair = VethPair(f"uf{os.getpid() % 100000}{next(_count)}")
             self.real = True
         except (OSError, subprocess.SubprocessError) as exc:
-            self.close()
-            self.why_not = getattr(exc, "stderr", None) or str(exc)
+            self.why_not = (getattr(exc, "stderr", None) or str(exc)).strip()
         if self.real:
+            self.ns = {"jetson": self.pair.ns[0], "desktop": self.pair.ns[1]}
+            self.dev = {"jetson": self.pair.dev[0], "desktop": self.pair.dev[1]}
             self.ip = {"jetson": JETSON_IP, "desktop": DESKTOP_IP}
             self.port = {"jetson": 7447, "desktop": 7447}
         else:
             self.ip = {"jetson": "127.0.0.1", "desktop": "127.0.0.1"}
             self.port = {"jetson": _free_port(), "desktop": _free_port()}
-
-    def _make(self) -> None:
-        j, d = self.ns["jetson"], self.ns["desktop"]
-        _ip("netns", "add", j)
-        _ip("netns", "add", d)
-        _ip("link", "add", self.dev["jetson"], "type", "veth", "peer", "name", self.dev["desktop"])
-        for host, addr in (("jetson", JETSON_IP), ("desktop", DESKTOP_IP)):
-            ns, dev = self.ns[host], self.dev[host]
-            _ip("link", "set", dev, "netns", ns)
-            _ip("-n", ns, "addr", "add", f"{addr}/24", "dev", dev)
-            _ip("-n", ns, "link", "set", dev, "up")
-            _ip("-n", ns, "link", "set", "lo", "up")
 
     def sets(self) -> list[str]:
         """The --set arguments pointing a graph's endpoints at these hosts."""
@@ -126,8 +111,7 @@ class TwoHosts:
 
     def link(self, up: bool) -> None:
         """Take the veth link down (both ends) or bring it back."""
-        for host in ("jetson", "desktop"):
-            _ip("-n", self.ns[host], "link", "set", self.dev[host], "up" if up else "down")
+        self.pair.link(up)
 
     def netem(self, spec: list[str]) -> str | None:
         """Apply ``tc qdisc ... netem SPEC`` on both ends; None if done, else why not."""
@@ -142,9 +126,8 @@ class TwoHosts:
         return None
 
     def close(self) -> None:
-        for ns in self.ns.values():
-            _ip("netns", "del", ns, check=False)
-        _ip("link", "del", self.dev["jetson"], check=False)
+        if self.pair is not None:
+            self.pair.close()
 
 
 def stop(proc: subprocess.Popen, sig: int = signal.SIGTERM, timeout: float = 15.0) -> int:
@@ -177,7 +160,9 @@ def kill_host(hosts: TwoHosts, host: str, proc: subprocess.Popen) -> None:
     """SIGKILL every process of ``host`` at once (its namespace's, or ``proc``'s group)."""
     pids = []
     if hosts.real:
-        out = _ip("netns", "pids", hosts.ns[host], check=False).stdout
+        out = subprocess.run(
+            ["ip", "netns", "pids", hosts.ns[host]], capture_output=True, text=True, timeout=10
+        ).stdout
         pids = [int(p) for p in out.split()]
     for pid in pids:
         try:
