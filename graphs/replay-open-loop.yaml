@@ -1,8 +1,8 @@
 # The open-loop tracker of sim-open-loop.yaml on an event file: batches -> hot-pixel masking
 # -> median filter -> star detection -> tracker -> Kalman filter, scored against a truth CSV
 # when one is given (t_us,x_px,y_px, the file's time base). Writes metrics.json and
-# trajectory.csv into the run folder. The file's events are played from graph time 0 (see
-# docs/replay.md); the run ends at the end of the file.
+# trajectory.csv into the run folder (its t_us in the file's own time base). The file's
+# events are played from graph time 0 (see docs/replay.md); the run ends at the end of it.
 name: replay-open-loop
 clock: virtual
 vars:
@@ -31,3 +31,4 @@ connections:
   - {from: tracker.estimate, to: kalman.measurement}
   - {from: kalman.state, to: evaluation.estimate}
   - {from: source.truth, to: evaluation.truth}
+  - {from: source.time_base, to: evaluation.time_base}

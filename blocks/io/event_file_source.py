@@ -21,7 +21,7 @@ import numpy as np
 from ultrafine.blocks.io.errors import EventFileError
 from ultrafine.blocks.io.reader import DEFAULT_CHUNK_BYTES, open_events
 from ultrafine.blocks.io.truth_csv import TruthCsvReader
-from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
+from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket, TimeBase
 from ultrafine.blocks.messages.pointing import PointingTruth
 from ultrafine.runtime.block import Block, Output, every
 from ultrafine.runtime.params import Param, ParamError
@@ -44,6 +44,7 @@ class EventFileSource(Block):
 
     events = Output(EventPacket, doc="the events of each packet period, sorted by time")
     truth = Output(PointingTruth, doc="ground-truth samples from truth_csv (none without)")
+    time_base = Output(TimeBase, doc="file time of graph time, once at the start")
     path = Param(None, type=str, doc="event file to play (RAW EVT3/EVT2, what open_events reads)")
     truth_csv = Param(None, type=str, doc="ground truth t_us,x_px,y_px; empty or null: none")
     packet_hz = Param(100.0, doc="packets per graph second", unit="Hz", gt=0, max=100_000)
@@ -89,6 +90,7 @@ class EventFileSource(Block):
             self._truth = TruthCsvReader(self.truth_csv)
             self._truth.skip_before(self._offset_us)
         self._finished = False
+        self._told_time_base = False
 
     def _find_first(self) -> np.ndarray:
         """The first chunk with events in it (empty at the end of the file)."""
@@ -129,6 +131,9 @@ class EventFileSource(Block):
 
     @every("packet_hz")
     def tick(self, t_us: int) -> None:
+        if not self._told_time_base:
+            self._told_time_base = True
+            self.time_base.publish(TimeBase(t_us=t_us, offset_us=self._offset_us, speed=self.speed))
         if self._finished:
             # the last packet went out on the previous tick and has flowed downstream
             self.stop_graph()

@@ -32,3 +32,20 @@ class EventPacket(Message):
 
     def __len__(self) -> int:
         return 0 if self.events is None else len(self.events)
+
+
+@message
+class TimeBase(Message):
+    """How a played file's clock maps onto graph time: the file time of graph time ``g``
+    (us) is ``offset_us + speed * g``. A camera's clock runs from power-on, so a replayed
+    file's times are re-stamped to start near graph time 0; results written for the user
+    go back to the file's own times with this."""
+
+    offset_us: int = 0
+    speed: float = 1.0
+
+    def file_time_us(self, graph_us):
+        """The file time (us, int64) of graph time(s) ``graph_us``."""
+        return self.offset_us + np.round(np.asarray(graph_us, dtype=float) * self.speed).astype(
+            np.int64
+        )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ultrafine.blocks.messages.events import TimeBase
 from ultrafine.blocks.messages.perception import TranslationEstimate
 from ultrafine.blocks.messages.pointing import PointingTruth
 from ultrafine.runtime.block import Block, Input, on
@@ -18,11 +19,13 @@ class OpenLoopEvaluation(Block):
     ``max_error_arcsec``, ``tracked_fraction`` (valid estimates / windows), ``batches``.
     ``scored`` (estimates with truth at their time). Writes ``trajectory.csv``:
     ``t_us,est_x_px,est_y_px,true_x_px,true_y_px``, one row per valid estimate, the truth
-    ``nan`` where there is none (a recording without ground truth).
+    ``nan`` where there is none (a recording without ground truth). With ``time_base``
+    wired (a replayed file) ``t_us`` there is the file's own time, as its truth CSV has it.
     """
 
     estimate = Input(TranslationEstimate, doc="tracker or filter output")
     truth = Input(PointingTruth, doc="true translation samples", keep=512)
+    time_base = Input(TimeBase, doc="a replayed file's clock (for trajectory.csv)", required=False)
     ifov_arcsec = Param(4.219, doc="angle of one pixel (NOTES.md default)", unit="arcsec", gt=0)
     skip_s = Param(0.0, doc="ignore windows ending by this graph time (start-up)", unit="s", min=0)
     filename = Param("trajectory.csv", doc="file written in the run folder")
@@ -95,8 +98,10 @@ class OpenLoopEvaluation(Block):
         path = self.run_dir / self.filename
         with open(path, "w", encoding="utf-8", newline="\n") as f:
             f.write("t_us,est_x_px,est_y_px,true_x_px,true_y_px\n")
+            base = self.time_base.latest
             for t, ex, ey, tx, ty in self.rows:
-                f.write(f"{t},{ex:.6f},{ey:.6f},{tx:.6f},{ty:.6f}\n")
+                t_out = int(base.file_time_us(t)) if base is not None else t
+                f.write(f"{t_out},{ex:.6f},{ey:.6f},{tx:.6f},{ty:.6f}\n")
         self.metric("batches", self.batches)
         self.metric("tracked_fraction", self.valid / self.batches if self.batches else 0.0)
         a = np.asarray(self.rows).reshape(-1, 5)

@@ -89,6 +89,8 @@ def test_a_clock_that_started_long_before_gives_the_same_track(repo, tmp_path, r
     assert late["source_t_offset_us"] == 1e9 and base["source_t_offset_us"] == 0
     assert estimates(late_rows) == estimates(rows)
     assert late["rmse_arcsec"] == pytest.approx(base["rmse_arcsec"], rel=1e-6)
+    # trajectory.csv speaks the file's own time, as its truth CSV does
+    assert [int(r["t_us"]) - 1_000_000_000 for r in late_rows] == [int(r["t_us"]) for r in rows]
 
 
 def test_noisier_sensor_hot_pixels_and_fewer_stars(repo, tmp_path):
