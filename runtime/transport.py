@@ -42,6 +42,18 @@ def session_config(
     return cfg
 
 
+def file_config(path: str, listen: list[str], connect: list[str]) -> zenoh.Config:
+    """A zenoh JSON5 config file (TLS, access control: graphs/zenoh/), with these endpoints
+    (where given) and multicast scouting off."""
+    cfg = zenoh.Config.from_file(path)
+    if listen:
+        cfg.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect:
+        cfg.insert_json5("connect/endpoints", json.dumps(connect))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    return cfg
+
+
 class ZenohTransport:
     """Publishes and subscribes raw encoded messages on zenoh key expressions."""
 
@@ -53,12 +65,11 @@ class ZenohTransport:
         lease_ms: int | None = None,
         config_file: str | None = None,
     ) -> None:
-        cfg = (
-            zenoh.Config.from_file(config_file)
+        self.session = zenoh.open(
+            file_config(config_file, listen, connect)
             if config_file
             else session_config(listen, connect, mode, lease_ms)
         )
-        self.session = zenoh.open(cfg)
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._declared: list = []  # subscribers, queryables, tokens: undeclared on close
 
