@@ -5,7 +5,8 @@ For every trajectory (linear, square, circle) and the paper's Table 4 noise leve
 fresh process and a temporary run folder:
 
 - ``stepper10``: the paper's Table 4 configuration, stepper stage, 10 Hz loop (20 s);
-- ``flexure500``: the flexure stage, 500 Hz loop, 40 ms sliding event window (8 s).
+- ``flexure500``: the flexure stage, 500 Hz loop, 200 ms sliding event window and a 0.7 um
+  stage dither at 5 Hz that keeps the stabilised star field visible (8 s).
 
 With ``--seeds N`` each cell is run with seeds 1..N and reported as the mean, with a 95 %
 confidence interval (Student's t) when N > 1. The report (markdown) gives per cell the
