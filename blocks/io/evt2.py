@@ -23,6 +23,35 @@ _TIME_LOOP = 1 << 34
 _LOOP_THRESHOLD = 1 << 27
 
 
+def triggers(
+    is_trigger: np.ndarray,
+    ok_from: int,
+    words: np.ndarray,
+    is_th: np.ndarray,
+    bases: np.ndarray,
+    base: int,
+) -> np.ndarray:
+    """External trigger edges from EVT 2.0 trigger words (also the upper halves of EVT 2.1's):
+    value in bit 0, channel in bits 8-12, time low bits in 22-27 on the running time base."""
+    at = np.flatnonzero(is_trigger)
+    at = at[at >= ok_from]
+    wt = words[at]
+    tr = np.empty(len(at), dtype=TRIGGER_DTYPE)
+    tr["p"] = wt & 1
+    tr["id"] = (wt >> 8) & 0x1F
+    tr["t"] = ffill_at(is_th, bases, base, at) + ((wt >> 22) & 0x3F)
+    return tr
+
+
+def carry_time(decoder, high: np.ndarray, loops: np.ndarray, bases: np.ndarray) -> None:
+    """Keep the last TIME_HIGH of a chunk (its value, loop count and time base) for the next."""
+    if len(high):
+        decoder.have_time = True
+        decoder.time_high = int(high[-1])
+        decoder.loops = int(loops[-1])
+        decoder.base = int(bases[-1])
+
+
 class Evt2Decoder:
     """Decode EVT 2.0 data chunk by chunk; the state carries over between chunks."""
 
@@ -78,18 +107,6 @@ class Evt2Decoder:
         out["p"] = typ[ev]
         out["t"] = ffill_at(is_th, bases, self.base, ev) + ((we >> 22) & 0x3F)
 
-        trig = np.flatnonzero(typ == EXT_TRIGGER)
-        trig = trig[trig >= ok_from]
-        wt = w[trig]
-        tr = np.empty(len(trig), dtype=TRIGGER_DTYPE)
-        tr["p"] = wt & 1
-        tr["id"] = (wt >> 8) & 0x1F
-        tr["t"] = ffill_at(is_th, bases, self.base, trig) + ((wt >> 22) & 0x3F)
-        self.triggers = tr
-
-        if len(high):
-            self.have_time = True
-            self.time_high = int(high[-1])
-            self.loops = int(loops[-1])
-            self.base = int(bases[-1])
+        self.triggers = triggers(typ == EXT_TRIGGER, ok_from, w, is_th, bases, self.base)
+        carry_time(self, high, loops, bases)
         return out

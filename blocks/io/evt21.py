@@ -18,6 +18,7 @@ import numpy as np
 from ..messages.events import EVENT_DTYPE
 from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at
 from .errors import EventFileError
+from .evt2 import carry_time, triggers
 
 EVT_NEG, EVT_POS, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED = 0x0, 0x1, 0x8, 0xA, 0xE, 0xF
 _KNOWN = np.zeros(16, dtype=bool)
@@ -94,18 +95,6 @@ class Evt21Decoder:
         out["p"] = typ[word]
         out["t"] = ffill_at(is_th, bases, self.base, word) + ((hw >> 22) & 0x3F)
 
-        trig = np.flatnonzero(typ == EXT_TRIGGER)
-        trig = trig[trig >= ok_from]
-        ht = hi[trig]
-        tr = np.empty(len(trig), dtype=TRIGGER_DTYPE)
-        tr["p"] = ht & 1
-        tr["id"] = (ht >> 8) & 0x1F
-        tr["t"] = ffill_at(is_th, bases, self.base, trig) + ((ht >> 22) & 0x3F)
-        self.triggers = tr
-
-        if len(high):
-            self.have_time = True
-            self.time_high = int(high[-1])
-            self.loops = int(loops[-1])
-            self.base = int(bases[-1])
+        self.triggers = triggers(typ == EXT_TRIGGER, ok_from, hi, is_th, bases, self.base)
+        carry_time(self, high, loops, bases)
         return out
