@@ -1,7 +1,9 @@
 # A realistic exposure (issue 5): no paper trajectory, but what a small satellite's ADCS
 # leaves behind, slow drift of tens of arcsec over the exposure plus reaction-wheel
-# harmonics at 40-120 Hz of 1-3 arcsec, held by the flexure stage in a 500 Hz loop.
-# ASTERIA's on-orbit figure to beat: 0.5 arcsec RMS over a 20-minute exposure.
+# harmonics at 40-120 Hz of 1-3 arcsec, held by the flexure stage. The drift is slow: a
+# 100 Hz loop on 400 ms event windows holds it; the wheels are far beyond any loop fed by
+# event windows, so their harmonics are learnt from the events and cancelled by a 1 kHz
+# feed-forward. ASTERIA's on-orbit figure to beat: 0.5 arcsec RMS over 20 minutes.
 name: sim-closed-loop-realistic
 clock: virtual
 seed: "${seed}"
@@ -16,7 +18,7 @@ vars:
   wheel_47_arcsec: {default: 2.0, min: 0, doc: "reaction-wheel harmonic at 47 Hz, per axis"}
   wheel_83_arcsec: {default: 1.5, min: 0, doc: "reaction-wheel harmonic at 83 Hz, per axis"}
   wheel_118_arcsec: {default: 1.0, min: 0, doc: "reaction-wheel harmonic at 118 Hz, per axis"}
-  loop_hz: {default: 500.0, min: 1, max: 2000, doc: "control loop rate"}
+  loop_hz: {default: 100.0, min: 1, max: 2000, doc: "control loop rate (estimates per second)"}
   window_ms: {default: 400.0, min: 0, doc: "sliding event window per estimate (whole dither turns)"}
   q_px_s2: {default: 1.0, min: 0.001, doc: "Kalman process noise: an ADCS drifts smoothly"}
   dither_um: {default: 0.7, min: 0, doc: "radius of the circular stage dither (0: off)"}
