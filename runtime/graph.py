@@ -89,6 +89,7 @@ class HostSpec:
     router: str | None = None
     lease_ms: int = 3000
     record: bool = False
+    zenoh_config: str | None = None  # a zenoh json5 file (TLS, access control), absolute
     line: int = 0
 
     def to_json(self) -> dict[str, Any]:
@@ -99,6 +100,7 @@ class HostSpec:
             "router": self.router,
             "lease_ms": self.lease_ms,
             "record": self.record,
+            "zenoh_config": self.zenoh_config,
         }
 
 

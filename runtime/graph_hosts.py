@@ -8,6 +8,7 @@
         router: null                        # a zenoh router endpoint (needed for mode: client)
         lease_ms: 3000                      # a silent link is dropped after this long
         record: false                       # this host writes the graph's record: ports
+        zenoh_config: zenoh/jetson.json5    # TLS, access control (relative to the graph)
       desktop: {listen: ["tcp/10.77.0.2:7447"]}
 
 With hosts, every block names its ``host:``; a block's process defaults to its host's
@@ -17,13 +18,16 @@ tests point the endpoints at their own addresses.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from .graph import BlockSpec, HostSpec
 from .graph_problems import suggest
 from .graph_vars import substitute
 
-HOST_KEYS = ("mode", "listen", "connect", "router", "lease_ms", "record", "doc")
+HOST_KEYS = (
+    "mode", "listen", "connect", "router", "lease_ms", "record", "zenoh_config", "doc"
+)  # fmt: skip
 MODES = ("peer", "client")
 
 
@@ -90,7 +94,24 @@ def _host(ld, name: str, spec: dict, raw: Any, line: int) -> HostSpec:
         ld.error(where("record"), f"host {name!r}: record must be true or false")
     else:
         host.record = record
+    host.zenoh_config = _zenoh_config(ld, name, spec.get("zenoh_config"), where("zenoh_config"))
     return host
+
+
+def _zenoh_config(ld, name: str, value: Any, line: int) -> str | None:
+    """The absolute path of a host's zenoh json5 file (relative to the graph file)."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value:
+        ld.error(line, f"host {name!r}: zenoh_config must be a path to a zenoh json5 file")
+        return None
+    path = Path(value)
+    if not path.is_absolute():
+        path = Path(ld.path).resolve().parent / path
+    if not path.is_file():
+        ld.error(line, f"host {name!r}: zenoh_config {value!r}: no such file ({path})")
+        return None
+    return str(path)
 
 
 def _is_endpoint(value: Any) -> bool:

@@ -52,6 +52,7 @@ class HostLink:
             spec.connect + router + list(extra_connect or []),
             mode=spec.mode,
             lease_ms=spec.lease_ms,
+            config_file=spec.zenoh_config,  # TLS, access control (graphs/zenoh/)
         )
         self.child_mode = "client"
         self.child_connect = router if spec.mode == "client" else [self.local]

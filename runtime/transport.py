@@ -25,13 +25,21 @@ RETRY = {"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor":
 
 
 def session_config(
-    listen: list[str], connect: list[str], mode: str = "peer", lease_ms: int | None = None
+    listen: list[str],
+    connect: list[str],
+    mode: str | None = "peer",
+    lease_ms: int | None = None,
+    base: zenoh.Config | None = None,
 ) -> zenoh.Config:
-    """A zenoh config: explicit endpoints, no multicast scouting, optional short lease."""
-    cfg = zenoh.Config()
-    cfg.insert_json5("mode", json.dumps(mode))
-    cfg.insert_json5("listen/endpoints", json.dumps(listen))
-    cfg.insert_json5("connect/endpoints", json.dumps(connect))
+    """A zenoh config: explicit endpoints, no multicast scouting, optional short lease;
+    on top of ``base`` (a config file's) where given, ``mode`` None keeping its mode."""
+    cfg = base if base is not None else zenoh.Config()
+    if mode is not None:
+        cfg.insert_json5("mode", json.dumps(mode))
+    if listen or base is None:
+        cfg.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect or base is None:
+        cfg.insert_json5("connect/endpoints", json.dumps(connect))
     cfg.insert_json5("scouting/multicast/enabled", "false")
     if lease_ms is not None:
         cfg.insert_json5("transport/link/tx/lease", json.dumps(int(lease_ms)))
@@ -42,16 +50,16 @@ def session_config(
     return cfg
 
 
-def file_config(path: str, listen: list[str], connect: list[str]) -> zenoh.Config:
-    """A zenoh JSON5 config file (TLS, access control: graphs/zenoh/), with these endpoints
-    (where given) and multicast scouting off."""
-    cfg = zenoh.Config.from_file(path)
-    if listen:
-        cfg.insert_json5("listen/endpoints", json.dumps(listen))
-    if connect:
-        cfg.insert_json5("connect/endpoints", json.dumps(connect))
-    cfg.insert_json5("scouting/multicast/enabled", "false")
-    return cfg
+def file_config(
+    path: str,
+    listen: list[str],
+    connect: list[str],
+    mode: str | None = None,
+    lease_ms: int | None = None,
+) -> zenoh.Config:
+    """A zenoh JSON5 config file (TLS, access control: graphs/zenoh/) with these endpoints
+    (where given), mode (where given), lease and multicast scouting off."""
+    return session_config(listen, connect, mode, lease_ms, base=zenoh.Config.from_file(path))
 
 
 class ZenohTransport:
@@ -61,14 +69,15 @@ class ZenohTransport:
         self,
         listen: list[str],
         connect: list[str],
-        mode: str = "peer",
+        mode: str | None = None,
         lease_ms: int | None = None,
         config_file: str | None = None,
     ) -> None:
+        """``mode`` defaults to peer, or to the config file's mode where one is given."""
         self.session = zenoh.open(
-            file_config(config_file, listen, connect)
+            file_config(config_file, listen, connect, mode, lease_ms)
             if config_file
-            else session_config(listen, connect, mode, lease_ms)
+            else session_config(listen, connect, mode or "peer", lease_ms)
         )
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._declared: list = []  # subscribers, queryables, tokens: undeclared on close

@@ -9,14 +9,13 @@ CA gets a session at all.
 
 from __future__ import annotations
 
-import shutil
 import socket
-import subprocess
 import threading
 import time
 from pathlib import Path
 
 import pytest
+from certs import have_openssl, make_certs
 
 from ultrafine.blocks.messages.stage import StageCommand
 from ultrafine.runtime.transport import ZenohTransport
@@ -26,35 +25,18 @@ TEMPLATES = Path(__file__).resolve().parents[2] / "graphs" / "zenoh"
 KEY = "ultrafine/desktop-jetson/pid/command"  # the stage's command input
 
 
-def _openssl(*args: str, cwd: Path) -> None:
-    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True, timeout=60)
-
-
-def _cert(d: Path, ca: str, name: str) -> None:
-    _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{name}.key", "-out",
-             f"{name}.csr", "-subj", f"/CN={name}", cwd=d)  # fmt: skip
-    (d / "ext.cnf").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
-    _openssl("x509", "-req", "-in", f"{name}.csr", "-CA", f"{ca}.pem", "-CAkey", f"{ca}.key",
-             "-CAcreateserial", "-out", f"{name}.pem", "-days", "2", "-extfile", "ext.cnf",
-             cwd=d)  # fmt: skip
-
-
 @pytest.fixture(scope="module")
 def certs(tmp_path_factory) -> Path:
-    if shutil.which("openssl") is None:
+    if not have_openssl():
         pytest.skip("openssl is not installed: certificates cannot be made")
-    d = tmp_path_factory.mktemp("certs")
-    for ca in ("ca", "other-ca"):
-        _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{ca}.key",
-                 "-out", f"{ca}.pem", "-days", "2", "-subj", f"/CN={ca}", cwd=d)  # fmt: skip
-    for name in ("jetson-gateway", "jetson-controller", "desktop"):
-        _cert(d, "ca", name)
-    _cert(d, "other-ca", "intruder")
-    return d
+    return make_certs(tmp_path_factory.mktemp("certs"))
 
 
 def _config(certs: Path, template: str, client: str = "", ca: str = "ca") -> str:
     text = (TEMPLATES / template).read_text().replace("/etc/ultrafine/certs", str(certs))
+    # every session here is on loopback, which the template trusts (the Jetson's own
+    # processes): point that subject at no interface so the certificates' names decide
+    text = text.replace('interfaces: ["lo"]', 'interfaces: ["uf-none"]')
     text = text.replace("CLIENT", client).replace(f"{certs}/ca.pem", f"{certs}/{ca}.pem")
     path = certs / f"{template}-{client or 'gw'}-{ca}.json5"
     path.write_text(text)
@@ -99,7 +81,7 @@ def test_only_the_controller_drives_the_stage_and_strangers_get_no_session(certs
         assert len(got) == 20
         for what, cfg in (
             ("plain tcp", None),
-            ("a certificate from another CA", _config(certs, "client.json5", "intruder", "ca")),
+            ("a certificate from another CA", _config(certs, "client.json5", "foreigner", "ca")),
         ):
             with pytest.raises(Exception):  # noqa: B017 - zenoh raises ZError: no session
                 stranger = (

@@ -126,3 +126,22 @@ def test_the_deployment_graphs_check(repo, name):
     for edge in g.edges:  # the control path's edges are fresh-or-nothing
         if edge.dst in ("pid", "stage") and not edge.hold:
             assert edge.policy == "latest" and edge.max_age_ms is not None, edge.label
+
+
+def test_zenoh_config_is_a_file_relative_to_the_graph(tmp_path):
+    (tmp_path / "zenoh").mkdir()
+    (tmp_path / "zenoh" / "jetson.json5").write_text("{}\n")
+    text = GOOD.replace("lease_ms: 2000}", "lease_ms: 2000, zenoh_config: zenoh/jetson.json5}")
+    g = _load(tmp_path, text)
+    assert g.hosts["jetson"].zenoh_config == str(tmp_path.resolve() / "zenoh" / "jetson.json5")
+    assert g.hosts["desktop"].zenoh_config is None
+    assert g.resolved()["hosts"]["jetson"]["zenoh_config"].endswith("zenoh/jetson.json5")
+    missing = text.replace('  desktop: {listen: ["tcp/10.0.0.1:7447"]}',
+                           '  desktop:\n    listen: ["tcp/10.0.0.1:7447"]\n'
+                           "    zenoh_config: zenoh/desktop.json5")  # fmt: skip
+    errors = _errors(tmp_path, missing)
+    assert len(errors) == 1 and errors[0].startswith("8: host 'desktop': zenoh_config"), errors
+    assert "no such file" in errors[0] and str(tmp_path / "zenoh" / "desktop.json5") in errors[0]
+    assert _errors(tmp_path, text.replace("zenoh/jetson.json5", "[1]")) == [
+        "5: host 'jetson': zenoh_config must be a path to a zenoh json5 file"
+    ]
