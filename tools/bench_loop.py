@@ -8,7 +8,9 @@ kalman -> pid, in one process. Target: p99 <= 1 ms at every loop rate.
 
 1. Harness measurement (the timed one). The graph is loaded with each loop rate (``10hz``:
    100 ms windows, one per loop period, as in the paper; ``100hz`` and ``500hz``: sliding
-   40 ms windows, Batcher ``window_hz`` / ``window_ms``) and its blocks, with the graph's
+   40 ms windows, Batcher ``window_hz`` / ``window_ms``; ``500hz_200ms``: the flexure
+   configuration of the results, 500 Hz with sliding 200 ms windows, flexure stage and a
+   0.7 um 5 Hz dither) and its blocks, with the graph's
    parameters and seed, are each put in a :class:`~ultrafine.runtime.harness.BlockHarness`
    and wired by hand, the output of one fed into the next, the loop closed as in the graph
    (pointing -> camera; pid -> stage; stage state -> camera, kalman, pid). The simulated
@@ -69,12 +71,23 @@ class Rate:
     window_ms: float  # 0: one loop period (the graph's var)
     duration_s: float
     quick_s: float
+    extra: tuple[tuple[str, object], ...] = ()  # more graph vars
+    note: str = ""  # said with the window in the report
+
+    @property
+    def window(self) -> str:
+        """The window, as the report names it: ``40 ms`` or ``200 ms, flexure``."""
+        win = f"{self.window_ms:g} ms" if self.window_ms else f"{1e3 / self.loop_hz:g} ms"
+        return f"{win}, {self.note}" if self.note else win
 
 
+FLEXURE = (("stage", "flexure"), ("dither_um", 0.7), ("dither_hz", 5.0))
 RATES = (
     Rate("10hz", 10.0, 0.0, 60.0, 2.0),  # the paper: 100 ms windows at 10 Hz
     Rate("100hz", 100.0, 40.0, 20.0, 1.0),
     Rate("500hz", 500.0, 40.0, 8.0, 0.7),
+    # the flexure configuration of the results: sliding 200 ms windows at 500 Hz
+    Rate("500hz_200ms", 500.0, 200.0, 8.0, 1.0, FLEXURE, "flexure"),
 )
 ENGINE_QUICK_S = 1.0
 
@@ -82,8 +95,7 @@ ENGINE_QUICK_S = 1.0
 def _targets() -> Targets:
     out: Targets = {}
     for r in RATES:
-        win = f"{r.window_ms:g} ms" if r.window_ms else f"{1e3 / r.loop_hz:g} ms"
-        name = f"{r.loop_hz:g} Hz ({win})"
+        name = f"{r.loop_hz:g} Hz ({r.window})"
         out[f"{r.label}_median_ms"] = (f"{name}: latency median", "ms", None, "max")
         out[f"{r.label}_p95_ms"] = (f"{name}: latency p95", "ms", None, "max")
         out[f"{r.label}_p99_ms"] = (f"{name}: latency p99", "ms", TARGET_P99_MS, "max")
@@ -105,7 +117,9 @@ verdict = verdict_for(TARGETS)
 def load(rate: Rate, duration_s: float) -> Graph:
     """graphs/sim-closed-loop.yaml at ``rate``; checks that the chain is the graph's."""
     graph = load_graph(
-        GRAPH, {"loop_hz": rate.loop_hz, "window_ms": rate.window_ms}, duration_s=duration_s
+        GRAPH,
+        {"loop_hz": rate.loop_hz, "window_ms": rate.window_ms, **dict(rate.extra)},
+        duration_s=duration_s,
     )
     edges = {(e.src, e.src_port, e.dst, e.dst_port) for e in graph.edges}
     for (a, _, out), (b, inp, _) in pairwise(CHAIN):
@@ -289,13 +303,13 @@ def report(values: dict[str, float], counts: dict, host: dict, vers: dict) -> st
         f"graph: {GRAPH.name} (circle, noise 1e-8), blocks in harnesses, loop closed by hand; "
         "latency = batcher.feed of the completing packet -> PID publishes the command",
         "",
-        f"{'loop':<8}{'window':>8}{'windows':>9}{'commands':>10}{'median':>9}{'p95':>9}"
+        f"{'loop':<8}{'window':>18}{'windows':>9}{'commands':>10}{'median':>9}{'p95':>9}"
         f"{'p99':>9}{'max':>9}   target p99",
     ]
     for r in RATES:
         c, p = counts[r.label], r.label
         lines.append(
-            f"{r.loop_hz:>5g} Hz{c['window_ms']:>6g} ms{c['windows']:>9}{c['commands']:>10}"
+            f"{r.loop_hz:>5g} Hz{r.window:>18}{c['windows']:>9}{c['commands']:>10}"
             f"{v[f'{p}_median_ms']:>9.3f}{v[f'{p}_p95_ms']:>9.3f}{v[f'{p}_p99_ms']:>9.3f}"
             f"{v[f'{p}_max_ms']:>9.3f}   <= {TARGET_P99_MS:g} ms "
             f"{verdict(f'{p}_p99_ms', v[f'{p}_p99_ms'])}"

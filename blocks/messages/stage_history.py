@@ -1,22 +1,44 @@
-"""Reading a stage's reported positions back in time."""
+"""Reading a stage's reported positions back in time.
+
+A history is a sequence of StageStates, oldest first (an input's ``history`` deque, up to
+512 states). Both readers find where ``t_us`` falls by bisection and touch only the states
+from there on, with the arithmetic of a scan from the oldest state, in the same order: the
+results are the bit-identical ones of the straightforward scans kept in
+tests/blocks/perception/test_stage_history.py.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from bisect import bisect_right
+from collections.abc import Iterable, Sequence
+from itertools import islice
 
 import numpy as np
 
 from ultrafine.blocks.messages.stage import StageState
 
 
+def _t_us(st: StageState) -> int:
+    return st.t_us
+
+
+def _seq(history: Iterable[StageState]) -> Sequence[StageState]:
+    return history if isinstance(history, Sequence) else list(history)
+
+
+def _last_at_or_before(history: Sequence[StageState], t_us: int) -> int:
+    """Index of the last state reported at or before ``t_us`` (-1 if none); times sorted."""
+    return bisect_right(history, t_us, key=_t_us) - 1
+
+
 def position_at(history: Iterable[StageState], t_us: int, default: np.ndarray) -> np.ndarray:
     """The last reported position (um) at or before ``t_us``; ``default`` if none."""
-    best = None
-    for st in history:  # oldest first
-        if st.t_us > t_us:
-            break
-        best = st
-    return default if best is None else np.array([best.x_um, best.y_um])
+    history = _seq(history)
+    i = _last_at_or_before(history, t_us)
+    if i < 0:
+        return default
+    best = history[i]
+    return np.array([best.x_um, best.y_um])
 
 
 def mean_position(
@@ -29,6 +51,40 @@ def mean_position(
     reported before ``t1_us``."""
     if t1_us <= t0_us:
         return position_at(history, t0_us, default)
+    history = _seq(history)
+    # states before the last one at or before t0 are superseded by it before the window
+    # starts: a scan from the oldest adds nothing for them
+    first = max(_last_at_or_before(history, t0_us), 0)
+    tx = ty = 0.0
+    held = None
+    held_from = t0_us
+    covered = 0
+    for st in islice(history, first, None):
+        if st.t_us >= t1_us:
+            break
+        x, y = st.x_um, st.y_um
+        if not (isinstance(x, float) and isinstance(y, float)):
+            return _mean_position_arrays(history, t0_us, t1_us, default)
+        start = max(st.t_us, t0_us)
+        if held is not None and start > held_from:
+            # float64 by float64, as numpy does it on [x, y] arrays, element by element
+            tx += held[0] * (start - held_from)
+            ty += held[1] * (start - held_from)
+            covered += start - held_from
+        held, held_from = (x, y), start
+    if held is None:
+        return default
+    tx += held[0] * (t1_us - held_from)
+    ty += held[1] * (t1_us - held_from)
+    covered += t1_us - held_from
+    return np.array([tx, ty]) / covered
+
+
+def _mean_position_arrays(
+    history: Sequence[StageState], t0_us: int, t1_us: int, default: np.ndarray
+) -> np.ndarray:
+    """The scan on numpy arrays, for positions that are not floats (ints, float32): their
+    arithmetic (dtype promotion) is numpy's."""
     total = np.zeros(2)
     held: np.ndarray | None = None
     held_from = t0_us

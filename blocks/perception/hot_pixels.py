@@ -53,23 +53,36 @@ class HotPixelFilter(Block):
         idx = f.y.astype(np.int64) * f.width + f.x
         rate = self._rates_now(idx, t) + f.count / self.memory_s
         self._rate[idx], self._seen_us[idx] = rate, t
-        fast = rate > self.min_rate_hz
-        if fast.any():
-            self._judge(idx[fast], rate[fast], f, t)
-        was_hot = self._hot[idx]
-        if was_hot.any():  # hysteresis: free a pixel once it has calmed down
-            calm = was_hot & (rate < 0.5 * self.min_rate_hz)
+        hot = self._hot[idx]
+        # a pixel already masked stays masked while it is fast (it is freed only below half
+        # the threshold): only the others are judged, which is the same verdict, cheaper
+        judge = (rate > self.min_rate_hz) & ~hot
+        if judge.any():
+            self._judge(idx[judge], rate[judge], f.x[judge], f.y[judge], f, t)
+        if hot.any():  # hysteresis: free a pixel once it has calmed down
+            calm = hot & (rate < 0.5 * self.min_rate_hz)
             self._hot[idx[calm]] = False
-        self.out.publish(take_rows(f, ~self._hot[idx]))
+        # rows by index: a boolean mask this irregular is several times slower to apply
+        self.out.publish(take_rows(f, np.flatnonzero(~self._hot[idx])))
 
-    def _judge(self, idx: np.ndarray, rate: np.ndarray, f: EventFrame, t: int) -> None:
-        w = f.width
-        x, y = idx % w, idx // w
+    def _judge(self, idx, rate, x, y, f: EventFrame, t: int) -> None:
+        """Mask the pixels ``idx`` (flat, with their rates and coordinates) that fire
+        ``ratio`` times faster than their busiest neighbour."""
+        w, h = f.width, f.height
         # the 8 neighbours of every pixel at once, (8, n); off the sensor counts as quiet
-        nx, ny = x + _NB_DX[:, None], y + _NB_DY[:, None]
-        ok = (nx >= 0) & (nx < w) & (ny >= 0) & (ny < f.height)
-        r = self._rates_now(np.where(ok, ny * w + nx, 0), t)
-        busiest = np.maximum(np.where(ok, r, 0.0).max(axis=0), 0.0)
+        nb = idx[None, :] + (_NB_DY * w + _NB_DX)[:, None]
+        ok = None
+        edge = np.flatnonzero((x == 0) | (x == w - 1) | (y == 0) | (y == h - 1))
+        if edge.size:
+            nx = x[edge].astype(np.int64) + _NB_DX[:, None]
+            ny = y[edge].astype(np.int64) + _NB_DY[:, None]
+            ok = np.ones(nb.shape, dtype=bool)
+            ok[:, edge] = (nx >= 0) & (nx < w) & (ny >= 0) & (ny < h)
+            nb[:, edge] = np.where(ok[:, edge], ny * w + nx, 0)
+        r = self._rates_now(nb, t)
+        if ok is not None:
+            r = np.where(ok, r, 0.0)
+        busiest = np.maximum(r.max(axis=0), 0.0)
         self._hot[idx[rate > self.ratio * busiest]] = True
 
     def stop(self) -> None:

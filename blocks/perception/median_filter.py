@@ -47,7 +47,7 @@ class MedianFilter(Block):
             return f
         r = self.ksize // 2
         if self._grid is None or (self._grid.width, self._grid.height) != (f.width, f.height):
-            self._grid = PixelGrid(f.width, f.height, r)
+            self._grid = PixelGrid(f.width, f.height, r, dtype=np.uint8)  # marks are 0/1
         g, majority = self._grid, (self.ksize * self.ksize) // 2 + 1
         active = g.flat(f.x, f.y)
         g.mark(active)
@@ -61,7 +61,7 @@ class MedianFilter(Block):
             fill = cand[g.neighbourhood_sum(cand) >= majority]
         finally:
             g.clear(active)
-        out = take_rows(f, keep)
+        out = take_rows(f, np.flatnonzero(keep))  # by index: faster than the mask
         if fill.size == 0:
             return out
         fx, fy = g.unflat(fill)

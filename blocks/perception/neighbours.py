@@ -9,10 +9,11 @@ class PixelGrid:
     """A (height + 2r) x (width + 2r) scratch grid: mark pixels, look up neighbourhoods,
     unmark. Marking and reading touch only the pixels involved, never the whole grid."""
 
-    def __init__(self, width: int, height: int, radius: int = 1) -> None:
+    def __init__(self, width: int, height: int, radius: int = 1, dtype=np.uint32) -> None:
+        """``dtype``: of the marks (a narrow one keeps the grid in cache: uint8 for 0/1)."""
         self.width, self.height, self.r = width, height, radius
         self.stride = width + 2 * radius
-        self.grid = np.zeros((height + 2 * radius) * self.stride, dtype=np.uint32)
+        self.grid = np.zeros((height + 2 * radius) * self.stride, dtype=dtype)
         d = np.arange(-radius, radius + 1)
         self.offsets = (d[:, None] * self.stride + d[None, :]).ravel()  # row-major k x k
 
