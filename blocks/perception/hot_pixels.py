@@ -30,6 +30,7 @@ class HotPixelFilter(Block):
         self._rate: np.ndarray | None = None
         self._seen_us: np.ndarray | None = None
         self._hot: np.ndarray | None = None
+        self._last_end_us: int | None = None
 
     def _setup(self, f: EventFrame) -> None:
         n = f.width * f.height
@@ -51,7 +52,13 @@ class HotPixelFilter(Block):
             return
         t = f.t_end_us
         idx = f.y.astype(np.int64) * f.width + f.x
-        rate = self._rates_now(idx, t) + f.count / self.memory_s
+        # sliding windows overlap: of each frame only the part since the last frame's end
+        # is new, so its counts are weighted by that share (1 for frames that tile time)
+        span_us = max(f.t_end_us - f.t_start_us, 1)
+        new_us = span_us if self._last_end_us is None else t - self._last_end_us
+        self._last_end_us = t
+        share = min(max(new_us / span_us, 0.0), 1.0)
+        rate = self._rates_now(idx, t) + f.count * (share / self.memory_s)
         self._rate[idx], self._seen_us[idx] = rate, t
         hot = self._hot[idx]
         # a pixel already masked stays masked while it is fast (it is freed only below half

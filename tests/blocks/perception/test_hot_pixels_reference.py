@@ -27,7 +27,11 @@ class ReferenceHotPixels(HotPixelFilter):
             return
         t = f.t_end_us
         idx = f.y.astype(np.int64) * f.width + f.x
-        rate = self._rates_now(idx, t) + f.count / self.memory_s
+        span_us = max(f.t_end_us - f.t_start_us, 1)
+        new_us = span_us if self._last_end_us is None else t - self._last_end_us
+        self._last_end_us = t
+        share = min(max(new_us / span_us, 0.0), 1.0)
+        rate = self._rates_now(idx, t) + f.count * (share / self.memory_s)
         self._rate[idx], self._seen_us[idx] = rate, t
         fast = rate > self.min_rate_hz
         if fast.any():
@@ -80,7 +84,7 @@ def frames(rng, n, w=40, h=24):
 
 
 def test_filter_gives_the_reference_frames_bit_for_bit():
-    params = {"min_rate_hz": 20.0, "ratio": 3.0, "memory_s": 1.0}
+    params = {"min_rate_hz": 0.5, "ratio": 3.0, "memory_s": 1.0}
     fast = BlockHarness(HotPixelFilter, params, name="hot")
     ref = BlockHarness(ReferenceHotPixels, params, name="hot")
     masked = freed = 0
@@ -97,3 +101,48 @@ def test_filter_gives_the_reference_frames_bit_for_bit():
             masked += int((ref.block._hot & ~before).sum())
             freed += int((before & ~ref.block._hot).sum())
     assert masked >= 5 and freed >= 1  # the frames did make pixels hot and free them
+
+
+def _pixel_frames(window_us, hop_us, n, fire_hz=50.0, w=8, h=8):
+    """A pixel (3, 3) firing at ``fire_hz`` and one (6, 6) that fires once, seen through
+    windows of ``window_us`` every ``hop_us`` (overlapping when the hop is shorter)."""
+    fires = np.arange(0, n * hop_us + window_us, 1e6 / fire_hz)
+    for k in range(1, n + 1):
+        t_end = k * hop_us
+        t0 = max(t_end - window_us, 0)
+        c = int(((fires >= t0) & (fires < t_end)).sum())
+        px = [(3, 3, c)] if c else []
+        if t0 <= 100_000 < t_end:
+            px.append((6, 6, 1))
+        yield EventFrame(
+            t_us=t_end,
+            t_start_us=t0,
+            t_end_us=t_end,
+            width=w,
+            height=h,
+            x=np.array([p[0] for p in px], dtype=np.uint16),
+            y=np.array([p[1] for p in px], dtype=np.uint16),
+            count=np.array([p[2] for p in px], dtype=np.uint32),
+            on_count=np.array([p[2] for p in px], dtype=np.uint32),
+            t_mean_us=np.full(len(px), t_end - 1000.0),
+        )
+
+
+def test_a_pixel_rate_is_the_same_through_sliding_and_tiling_windows():
+    """A sliding window shows each event in many frames: counted once per frame, one noise
+    event would look like a fast pixel (100 frames of 200 ms every 2 ms)."""
+    rates = {}
+    for name, window_us, hop_us, n in (
+        ("tiling", 100_000, 100_000, 20),
+        ("sliding", 200_000, 2_000, 1000),
+    ):
+        h = BlockHarness(HotPixelFilter, {"min_rate_hz": 20.0, "memory_s": 1.0}, name="hot")
+        for f in _pixel_frames(window_us, hop_us, n):
+            h.feed("frame", f)
+        b = h.block
+        rates[name] = float(b._rates_now(np.array([3 * 8 + 3]), 2_000_000)[0])
+        assert b._hot[3 * 8 + 3]  # 50 Hz alone: hot, either way
+        assert not b._hot[6 * 8 + 6]  # one event is no hot pixel
+        assert b._rates_now(np.array([6 * 8 + 6]), 2_000_000)[0] < 1.0
+    assert rates["sliding"] == np.float32(rates["sliding"])
+    assert abs(rates["sliding"] - rates["tiling"]) < 0.1 * rates["tiling"]
