@@ -66,7 +66,7 @@ def test_only_the_controller_drives_the_stage_and_strangers_get_no_session(certs
             cfg = _config(certs, "client.json5", name)
             clients[name] = ZenohTransport([], [endpoint], config_file=cfg)
         for name, transport in clients.items():
-            put = transport.publisher(KEY, lossless=False)
+            put = transport.publisher(KEY, lossless=True)  # 20 quick puts: none dropped
             assert not transport.wait_matched(5.0), f"{name} sees no subscriber: not connected"
             x = 1.0 if name == "jetson-controller" else 999.0
             for seq in range(20):

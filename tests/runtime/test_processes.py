@@ -20,19 +20,28 @@ def ultrafine(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
 
 
 def test_split_graph_gives_the_metrics_of_the_one_process_graph(tmp_path, repo):
-    one, two = tmp_path / "one", tmp_path / "two"
+    one = tmp_path / "one"
     r1 = ultrafine("run", str(repo / "graphs/demo-one-process.yaml"), "--out", str(one), "--quiet")
-    r2 = ultrafine("run", str(repo / "graphs/demo-two-process.yaml"), "--out", str(two), "--quiet")
     assert r1.returncode == 0, r1.stderr
-    assert r2.returncode == 0, r2.stderr
-    m1, m2 = (
-        json.loads((one / "metrics.json").read_text()),
-        json.loads((two / "metrics.json").read_text()),
-    )
-    assert m1 == m2 and m1["out_count"] == 400
-    run = json.loads((two / "run.json").read_text())
-    assert {b["process"] for b in run["blocks"].values()} == {"ground", "payload"}
-    assert run["edges"]["source.out -> gain.inp"]["delivered"] == 400
+    m1 = json.loads((one / "metrics.json").read_text())
+    assert m1["out_count"] == 400
+    for attempt in range(3):  # a loaded machine may make the real-time source skip ticks
+        two = tmp_path / f"two-{attempt}"
+        r2 = ultrafine(
+            "run", str(repo / "graphs/demo-two-process.yaml"), "--out", str(two), "--quiet"
+        )
+        assert r2.returncode == 0, r2.stderr
+        m2 = json.loads((two / "metrics.json").read_text())
+        run = json.loads((two / "run.json").read_text())
+        assert {b["process"] for b in run["blocks"].values()} == {"ground", "payload"}
+        ticks = run["blocks"]["source"]["calls"]
+        delivered = run["edges"]["source.out -> gain.inp"]["delivered"]
+        # whatever the load, nothing the source sent is lost between the processes
+        assert delivered == ticks and m2["out_count"] == ticks
+        if run["blocks"]["source"]["cycle_slips"] == 0:
+            assert ticks == 400 and m1 == m2  # every tick on time: the very same numbers
+            return
+    pytest.fail(f"the real-time source slipped ticks in 3 runs (last: {ticks} of 400)")
 
 
 def _start(args: list[str], tmp_path) -> subprocess.Popen:
