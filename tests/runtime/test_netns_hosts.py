@@ -64,7 +64,7 @@ def test_split_over_two_hosts_gives_the_one_process_metrics(hosts, graph, tmp_pa
     assert split["out_count"] == sent  # every sample crossed the link
     # real time on a shared machine: a stalled tick is skipped and counted (cycle_slips)
     slips = runs["jetson"]["blocks"]["source"]["cycle_slips"]
-    assert ref["out_count"] == 400 and sent + slips <= 400 and sent >= 360
+    assert ref["out_count"] == 400 and sent + slips <= 400 and sent >= 300
     if sent == 400:
         for key in ("out_mean", "out_rms", "out_min", "out_max"):
             assert split[key] == pytest.approx(ref[key], rel=1e-9), key

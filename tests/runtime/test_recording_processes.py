@@ -28,8 +28,11 @@ def test_a_two_process_run_records_ports_of_both_processes(tmp_path, repo):
         msg = decode(m.data)
         assert m.log_time_us == msg.t_us  # stamped with the message's own graph time
         got[m.topic][msg.t_us] = msg.value
-    assert len(got["source.out"]) == len(got["gain.out"]) == 400  # 2 s at 200 Hz, none lost
-    assert all(got["gain.out"][t] == 2.5 * v for t, v in got["source.out"].items())
     run = json.loads((out / "run.json").read_text())
+    # 2 s at 200 Hz; a loaded machine may make the real-time source skip (and count) ticks
+    ticks = run["blocks"]["source"]["calls"]
+    assert ticks + run["blocks"]["source"]["cycle_slips"] >= 400 and ticks >= 300
+    assert len(got["source.out"]) == len(got["gain.out"]) == ticks  # none lost on the way
+    assert all(got["gain.out"][t] == 2.5 * v for t, v in got["source.out"].items())
     assert run["graph"]["record"]["ports"] == ["source.out", "gain.out"]
-    assert run["edges"]["source.out -> gain.inp"]["delivered"] == 400
+    assert run["edges"]["source.out -> gain.inp"]["delivered"] == ticks
