@@ -77,6 +77,7 @@ def analyse(run_dir: Path) -> dict[str, Any]:
         "dir": run_dir,
         "metrics": metrics,
         "graph_time_s": info["graph_time_s"],
+        "started_utc": info.get("started_utc", "?"),
         "wall_s": info["wall_s"],
         "vars": info["graph"].get("vars", {}),
         "settle_s": settle_s,
@@ -109,7 +110,8 @@ def render(main: dict[str, Any], base: dict[str, Any], svg_name: str, command: s
         mm = r["metrics"]
         sx, sy = mm["sigma_x_arcsec"], mm["sigma_y_arcsec"]
         lines.append(
-            f"| {name} | {r['graph_time_s']:.0f} s | {r['wall_s'] / 60:.1f} min | {sx:.3f} | "
+            f"| {name} | {r['started_utc']} | {r['graph_time_s']:.0f} s | "
+            f"{r['wall_s'] / 60:.1f} min | {sx:.3f} | "
             f"{sy:.3f} | {mm['rms_radial_arcsec']:.3f} | {_mark(max(sx, sy))} |"
         )
     lines += [
