@@ -103,8 +103,9 @@ def render(main: dict[str, Any], base: dict[str, Any], svg_name: str, command: s
         f"(sha256 {file_sha(GRAPH)}), commit {git_commit()}. Target: ASTERIA's on-orbit "
         f"{ASTERIA_RMS_ARCSEC} arcsec RMS over a 20-minute exposure (NOTES.md).",
         "",
-        '| run | graph time | wall | σx true | σy true | RMS radial | vs 0.5" (σ per axis) |',
-        "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| run | started (UTC) | graph time | wall | σx true | σy true | RMS radial "
+        '| vs 0.5" (σ per axis) |',
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for name, r in (("with wheel feed-forward", main), ("without (feedforward_gain=0)", base)):
         mm = r["metrics"]

@@ -57,5 +57,7 @@ def test_the_report_compares_with_asteria_and_gives_the_learnt_harmonics(tmp_pat
     with_row = next(line for line in text.splitlines() if line.startswith("| with wheel"))
     without_row = next(line for line in text.splitlines() if line.startswith("| without"))
     assert with_row.endswith("| met |") and without_row.endswith("| **MISSED** |")
+    header = next(line for line in text.splitlines() if line.startswith("| run |"))
+    assert header.count("|") == with_row.count("|")
     assert "| 47 Hz | 2.0 | 2.000 | 2.000 |" in text
     assert "![error against time](x.svg)" in text and "ASTERIA" in text
