@@ -35,3 +35,27 @@ class StageCommand(Message):
     seq: int = 0
     vx_um_s: float = 0.0
     vy_um_s: float = 0.0
+
+
+class CommandOrder:
+    """Drops StageCommands that arrive out of order (a reordering or replaying link): a
+    command older than the last one taken (``t_us``, then ``seq`` at the same time) would
+    move the stage back to a stale target. A restarted controller's ``seq`` starts again
+    at 1 but its ``t_us`` is newer, so it is taken. Duplicates are harmless (absolute
+    targets) and are taken as they come."""
+
+    def __init__(self) -> None:
+        self.last_t_us: int | None = None
+        self.last_seq = 0
+        self.dropped = 0
+
+    def take(self, cmd: StageCommand) -> bool:
+        """True when ``cmd`` is not older than the last command taken (then it is recorded)."""
+        if self.last_t_us is not None and (
+            cmd.t_us < self.last_t_us
+            or (cmd.t_us == self.last_t_us and 0 < cmd.seq < self.last_seq)
+        ):
+            self.dropped += 1
+            return False
+        self.last_t_us, self.last_seq = cmd.t_us, cmd.seq
+        return True

@@ -8,7 +8,7 @@ from ultrafine.blocks.messages.perception import FilterState, TranslationEstimat
 from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.messages.stage_history import mean_position
 from ultrafine.runtime.block import Block, Input, Output, on
-from ultrafine.runtime.params import Param
+from ultrafine.runtime.params import Param, ParamError
 
 
 class TranslationKalmanFilter(Block):
@@ -59,6 +59,13 @@ class TranslationKalmanFilter(Block):
         unit="ms",
         min=0,
     )
+
+    @classmethod
+    def check_params(cls, values: dict) -> None:
+        # refusals below maneuver_after return before the reset is looked at: a smaller
+        # reset_after would never restart the filter
+        if values["reset_after"] < values["maneuver_after"]:
+            raise ParamError("reset_after must be at least maneuver_after")
 
     def start(self) -> None:
         # imported here: filterpy pulls in scipy (0.6 s), which graph checks do not need

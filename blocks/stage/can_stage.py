@@ -8,7 +8,7 @@ process, so a graph runs the whole CAN path without hardware.
 
 from __future__ import annotations
 
-from ultrafine.blocks.messages.stage import StageCommand, StageState
+from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
 from ultrafine.blocks.stage.models import (
     STATUS_FAULT,
     STATUS_HOLD,
@@ -27,6 +27,7 @@ class CanStage(Block):
     Commands are absolute targets; the actual position from the drive's TPDOs is
     published at ``rate_hz``. Status bits as SimulatedStage's; FAULT while the drive is
     lost or not enabled, HOLD while no fresh command has arrived within the deadline.
+    Commands older than the last one taken are dropped (``CommandOrder``).
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -55,6 +56,7 @@ class CanStage(Block):
             raise ParamError("heartbeat_lost_ms must be longer than heartbeat_ms")
 
     def start(self) -> None:
+        self.order = CommandOrder()
         self._sim = None
         if self.simulate_drive:
             self._sim = SimDrive(
@@ -87,6 +89,9 @@ class CanStage(Block):
 
     @on(command)
     def take(self, cmd: StageCommand) -> None:
+        if not self.order.take(cmd):
+            self.metric("stage_commands_out_of_order", self.order.dropped)
+            return
         if not self.driver.command(cmd.x_um, cmd.y_um):
             self.metric("stage_rejected_nonfinite", self.driver.guard.rejected_nonfinite)
 

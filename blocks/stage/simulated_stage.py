@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from ultrafine.blocks.messages.stage import StageCommand, StageState
+from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
 from ultrafine.blocks.stage.models import (
     FlexureParams,
     FlexureStage,
@@ -22,7 +22,8 @@ class SimulatedStage(Block):
     A command takes effect ``latency_ms`` after it arrives (its target then moves on at the
     command's velocity); the stage moves as its model allows, and its actual position is
     published at ``rate_hz`` (the simulator reads it, so the image moves when the stage
-    does). Non-finite targets are ignored.
+    does). Non-finite targets are ignored, and so are commands older than the last one
+    taken (a reordered link: ``CommandOrder``).
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -65,9 +66,12 @@ class SimulatedStage(Block):
         self._pending: deque[tuple[int, float, float, float, float]] = deque()
         self._ramp: tuple[int, float, float, float, float] | None = None
         self._last_us = 0
+        self.order = CommandOrder()
 
     @on(command)
     def take(self, cmd: StageCommand) -> None:
+        if not self.order.take(cmd):
+            return
         if math.isfinite(cmd.x_um) and math.isfinite(cmd.y_um):
             due = self.clock.now_us() + int(round(self.latency_ms * 1000))
             v = (
@@ -91,3 +95,7 @@ class SimulatedStage(Block):
         self.state.publish(
             StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=self.stage.status)
         )
+
+    def stop(self) -> None:
+        if self.order.dropped:  # only then: a clean run's metrics stay as they were
+            self.metric(f"{self.name}_commands_out_of_order", self.order.dropped)
