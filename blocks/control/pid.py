@@ -136,7 +136,9 @@ class PointingPid(Block):
         wanted = base - u * self.pitch_um
         limited = self._limit(wanted, dt)
         if np.allclose(limited, wanted):
-            self.integral += e * dt  # anti-windup: integrate only while not limited
+            # anti-windup: integrate only while not limited; and not across a silence
+            # longer than coast_ms (no information then: no kick from it afterwards)
+            self.integral += e * (dt if dt * 1000 <= self.coast_ms else 0.0)
         else:
             self.saturated += 1
         self.target = limited

@@ -66,6 +66,7 @@ def test_the_first_valid_estimate_after_silence_resumes_control_at_once():
     u = 0.5 * -3.0 + 2.0 * integral[0]
     assert back.x_um == pytest.approx(held.x_um - u * PITCH)
     assert back.vx_um_s == 0.0
-    # integrating again from where it froze. Known gap (docs/faults.md, row 1): this
-    # first error is integrated over the whole silent gap (dt = 1.1 s), not one loop step
-    assert h.block.integral[0] == pytest.approx(integral[0] - 3.0 * 1.1)
+    # the silence (1.1 s, over coast_ms) is not integrated: no kick from no information
+    assert np.array_equal(h.block.integral, integral)
+    h.feed("estimate", est(1_700_000, 3.0), at_us=1_700_000)  # then integrating again
+    assert h.block.integral[0] == pytest.approx(integral[0] - 3.0 * 0.1)
