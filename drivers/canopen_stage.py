@@ -11,6 +11,10 @@ A cycle thread sends one RPDO per axis (controlword + target, integer nm) every
 sends (stage_safety.SetpointGuard): travel and rate clamps, NaN/inf rejected, hold after
 the command deadline. A lost drive heartbeat sends a quick stop; when the drive is back
 it is re-configured, its actual position re-read and held, then re-enabled: no jump.
+A drive fault (an EMCY message or FAULT in the statusword) stops the RPDOs, then at most
+``max_fault_resets`` resets are tried ``fault_reset_wait_ms`` apart, each followed by the
+same re-enable at the actual position; after the last one fails the driver latches until
+``acknowledge_fault()`` (drive_faults.FaultSupervisor).
 The bus, the object dictionary and the timing are in docs/stage-can.md.
 """
 
@@ -25,6 +29,7 @@ import numpy as np
 
 from . import cia402 as c
 from . import drive_setup
+from .drive_faults import FaultSupervisor
 from .stage_safety import SetpointGuard
 
 
@@ -49,6 +54,8 @@ class StageBusConfig:
     tpdo_ms: int = 5  # drive's TPDO event timer
     sdo_timeout_s: float = 0.3
     enable_timeout_s: float = 2.0
+    max_fault_resets: int = 3  # then latched until acknowledge_fault()
+    fault_reset_wait_ms: float = 100.0  # after a fault, and between resets
 
 
 @dataclasses.dataclass
@@ -61,6 +68,8 @@ class StageSnapshot:
     online: bool  # drive heartbeat fresh and drive enabled by us
     holding: bool  # no fresh command: set-point frozen
     at_limit: tuple[bool, bool]
+    fault: bool = False  # a drive fault is being handled (nothing is sent)
+    fault_latched: bool = False  # resets used up: waiting for acknowledge_fault()
 
 
 class CanopenStage:
@@ -87,6 +96,8 @@ class CanopenStage:
         self.quick_stops = 0
         self.reconnects = 0
         self._pp_edge = False
+        self.faults = FaultSupervisor(cfg.max_fault_resets, cfg.fault_reset_wait_ms / 1000.0)
+        self._fault_seen: int | None = None  # EMCY code (-1: statusword) not yet handled
         self._latched_nm: list[int] | None = None
         self.network: canopen.Network | None = None
         self._thread: threading.Thread | None = None
@@ -107,6 +118,7 @@ class CanopenStage:
         self.node = self.network.add_node(cfg.node_id, c.eds_path())
         self.node.sdo.RESPONSE_TIMEOUT = cfg.sdo_timeout_s
         self.node.nmt.add_heartbeat_callback(self._on_heartbeat)
+        self.node.emcy.add_callback(self._on_emcy)
         for n in (1, 2):
             self.node.tpdo.map[n].add_callback(self._on_tpdo)
         self._heartbeat = self.network.send_periodic(
@@ -143,7 +155,18 @@ class CanopenStage:
                 self.online,
                 self.guard.holding,
                 tuple(bool(abs(v) >= self.cfg.travel_um - 1e-6) for v in sp),
+                self.faults.active,
+                self.faults.latched,
             )
+
+    def acknowledge_fault(self) -> bool:
+        """The operator's go-ahead after a latched fault: the resets start again (a fresh
+        budget of ``max_fault_resets``). False when no fault was latched."""
+        with self._lock:
+            ok = self.faults.acknowledge(time.monotonic())
+        if ok:
+            self._warn("drive fault acknowledged by the operator: resetting")
+        return ok
 
     def close(self) -> None:
         self._stop.set()
@@ -177,6 +200,9 @@ class CanopenStage:
         self._latched_nm = [c.um_to_nm(v) for v in actual]
         node.nmt.state = "OPERATIONAL"
         drive_setup.enable(node, cfg.enable_timeout_s)
+        with self._lock:  # a TPDO from before the reset must not count as a new fault
+            self._status = [c.STATE_BITS[c.OPERATION_ENABLED]] * 2
+            self._fault_seen = None
 
     # ---- cycle --------------------------------------------------------------------------
     def _run(self) -> None:
@@ -186,6 +212,12 @@ class CanopenStage:
         while not self._stop.wait(period_s):
             now = time.monotonic()
             fresh = now - self._drive_seen_s <= lost_s
+            if self._fault_seen is not None and fresh and not self._booted:
+                self._enter_fault(now)
+            if self.faults.active:
+                if fresh and self.faults.due(now):
+                    self._try_fault_reset(now)
+                continue  # faulted or latched: no RPDO, no new target
             if self.online and (not fresh or self._booted):
                 self.online = False
                 self.quick_stops += 1
@@ -204,6 +236,9 @@ class CanopenStage:
             elif fresh and now >= retry_s:
                 try:
                     self._bring_up()
+                except drive_setup.DriveFault:  # back, but faulted: the capped resets
+                    self._fault_seen = -1
+                    continue
                 except Exception as exc:  # the drive is back but not ready: try again
                     self._warn(f"re-enable failed: {type(exc).__name__}: {exc}")
                     retry_s = now + 0.2
@@ -211,6 +246,32 @@ class CanopenStage:
                 self.online = True
                 self.reconnects += 1
                 self._warn("drive back: position re-read, re-enabled at the actual position")
+
+    def _enter_fault(self, now: float) -> None:
+        code, self._fault_seen = self._fault_seen, None
+        with self._lock:
+            new = self.faults.on_fault(now, None if code == -1 else code)
+        if new:
+            self.online = False
+            what = "FAULT in the statusword" if code == -1 else f"EMCY 0x{code:04X}"
+            self._warn(f"drive fault ({what}): stopped, up to {self.cfg.max_fault_resets} resets")
+
+    def _try_fault_reset(self, now: float) -> None:
+        n = self.faults.attempt()
+        try:
+            drive_setup.reset_faults(self.node)
+            self._bring_up()  # position re-read, held there, re-enabled: no jump
+        except Exception as exc:
+            if self.faults.failed(time.monotonic()):
+                self._warn(
+                    f"drive fault persists after {n} resets ({type(exc).__name__}: {exc}): "
+                    "latched, waiting for the operator (acknowledge_fault)"
+                )
+            return
+        with self._lock:
+            self.faults.cleared()
+        self.online = True
+        self._warn(f"drive fault cleared by reset {n}: re-enabled at the actual position")
 
     def _send(self, cw: int, targets_nm: list[int] | None = None) -> None:
         if targets_nm is None:
@@ -236,8 +297,14 @@ class CanopenStage:
             self._booted = True
         self._drive_seen_s = time.monotonic()
 
+    def _on_emcy(self, entry) -> None:
+        if entry.code & 0xFF00:  # 0x00xx is "error reset / no error"
+            self._fault_seen = entry.code
+
     def _on_tpdo(self, pdo) -> None:
         axis = 0 if pdo.cob_id == self.node.tpdo.map[1].cob_id else 1
         with self._lock:
             self._status[axis] = pdo.map[0].raw
+            if self.online and c.state_of(pdo.map[0].raw) == c.FAULT:
+                self._fault_seen = self._fault_seen or -1
             self._actual_um[axis] = pdo.map[1].raw / 1000.0

@@ -14,6 +14,10 @@ from . import cia402 as c
 AXES = (0, 1)
 
 
+class DriveFault(RuntimeError):
+    """An axis is in the CiA 402 FAULT state: only a counted fault reset may clear it."""
+
+
 def configure(node: Any, cfg: Any) -> None:
     """Write heartbeat times, PDO mapping, software limits, profile velocity and mode."""
     node.sdo[c.HEARTBEAT_PRODUCER_MS].raw = cfg.heartbeat_ms
@@ -52,8 +56,18 @@ def write_targets_nm(node: Any, targets_nm: list[int]) -> None:
         node.sdo[c.axis_index(c.TARGET_POSITION_NM, axis)].raw = targets_nm[axis]
 
 
+def reset_faults(node: Any) -> None:
+    """One fault-reset edge (0x0080 after 0x0000) on every axis that shows FAULT."""
+    for axis in AXES:
+        if c.state_of(node.sdo[c.axis_index(c.STATUSWORD, axis)].raw) == c.FAULT:
+            cw = c.axis_index(c.CONTROLWORD, axis)
+            node.sdo[cw].raw = c.CW_DISABLE_VOLTAGE  # fault reset acts on a rising edge
+            node.sdo[cw].raw = c.CW_FAULT_RESET
+
+
 def enable(node: Any, timeout_s: float) -> None:
-    """Walk both axes' CiA 402 state machines up to OPERATION ENABLED (TimeoutError)."""
+    """Walk both axes' CiA 402 state machines up to OPERATION ENABLED (TimeoutError;
+    DriveFault when an axis is in FAULT)."""
     deadline = time.monotonic() + timeout_s
     for axis in AXES:
         cw, sw = c.axis_index(c.CONTROLWORD, axis), c.axis_index(c.STATUSWORD, axis)
@@ -63,9 +77,8 @@ def enable(node: Any, timeout_s: float) -> None:
                 break
             if time.monotonic() > deadline:
                 raise TimeoutError(f"axis {axis + 1} stuck in {state}")
-            if state == c.FAULT:
-                node.sdo[cw].raw = c.CW_DISABLE_VOLTAGE  # fault reset acts on a rising edge
-                node.sdo[cw].raw = c.CW_FAULT_RESET
+            if state == c.FAULT:  # never reset here: resets are counted and capped
+                raise DriveFault(f"axis {axis + 1} in FAULT")
             else:
                 node.sdo[cw].raw = {
                     c.SWITCH_ON_DISABLED: c.CW_SHUTDOWN,

@@ -24,6 +24,8 @@ class SimAxis:
         self.setpoint_um = 0.0  # what the mechanics are told this tick
         self.setpoint_ack = False
         self.quick_stops = 0
+        self.fault_resets = 0  # fault-reset edges seen since the last fault
+        self.resets_to_clear: int | None = None  # None: the fault persists
 
     # ---- inputs -------------------------------------------------------------------------
     def write_target(self, target_nm: int) -> None:
@@ -37,7 +39,9 @@ class SimAxis:
         before = self.state
         if self.state == c.FAULT:
             if rising & c.CW_FAULT_RESET:
-                self.state = c.SWITCH_ON_DISABLED
+                self.fault_resets += 1
+                if self.resets_to_clear is not None and self.fault_resets >= self.resets_to_clear:
+                    self.state = c.SWITCH_ON_DISABLED
         elif not cw & 0x2:  # disable voltage
             self.state = c.SWITCH_ON_DISABLED
         elif not cw & 0x4:  # quick stop
@@ -80,6 +84,14 @@ class SimAxis:
             self.state = c.QUICK_STOP_ACTIVE
             self.quick_stops += 1
             self.goal_um = self.setpoint_um
+
+    def fault(self, actual_um: float, resets_to_clear: int | None) -> None:
+        """Enter FAULT (motion stops where it is); the ``resets_to_clear``-th fault-reset
+        edge clears it, or none does (None: a persistent fault)."""
+        self.state = c.FAULT
+        self.fault_resets = 0
+        self.resets_to_clear = resets_to_clear
+        self._entered(actual_um)
 
     # ---- outputs ------------------------------------------------------------------------
     def statusword(self, actual_um: float) -> int:

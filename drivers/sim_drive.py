@@ -3,7 +3,8 @@
 The drive is a ``canopen.LocalNode`` built from the shipped EDS; it answers SDO and NMT,
 produces its heartbeat (0x1017), consumes the master's (0x1016), receives RPDOs and sends
 TPDOs as the master mapped them by SDO, and moves a ``blocks.stage.models`` stage in its
-own thread. Tests tell it to stop heartbeating, drop off the bus, rejoin, or reboot.
+own thread. Tests tell it to stop heartbeating, drop off the bus, rejoin, reboot, or
+fault (the FAULT state and an EMCY message).
 """
 
 from __future__ import annotations
@@ -95,6 +96,22 @@ class SimDrive:
         with self._lock:
             self._power_up(np.asarray(position_um, dtype=float))
             self._join_bus()
+
+    def inject_fault(self, code: int = 0x2310, resets_to_clear: int | None = 1) -> None:
+        """A drive fault on both axes (default: over-current, EMCY 0x2310): FAULT state,
+        motion stopped, an EMCY message on the bus. The ``resets_to_clear``-th fault reset
+        clears it; None makes it persistent (no reset clears it)."""
+        with self._lock:
+            for i, axis in enumerate(self.axes):
+                axis.fault(float(self.stage.pos[i]), resets_to_clear)
+            if self.network is not None:
+                self.node.emcy.send(code, register=0x03)  # generic + current
+
+    def clear_fault(self) -> None:
+        """The cause is gone (an operator fixed it): the next fault reset clears it."""
+        with self._lock:
+            for axis in self.axes:
+                axis.resets_to_clear = axis.fault_resets + 1
 
     # ---- what tests look at -------------------------------------------------------------
     @property

@@ -27,7 +27,10 @@ class CanStage(Block):
     Commands are absolute targets; the actual position from the drive's TPDOs is
     published at ``rate_hz``. Status bits as SimulatedStage's; FAULT while the drive is
     lost or not enabled, HOLD while no fresh command has arrived within the deadline.
-    Commands older than the last one taken are dropped (``CommandOrder``).
+    Commands older than the last one taken are dropped (``CommandOrder``). A drive fault
+    is reset at most ``max_fault_resets`` times, then latched until the operator calls
+    ``acknowledge_fault()``; metrics ``<name>_drive_faults``, ``_fault_resets`` and
+    ``_fault_latched`` follow it.
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -46,6 +49,7 @@ class CanStage(Block):
     heartbeat_lost_ms = Param(
         150, doc="silence after which a side is lost", unit="ms", min=20, max=65535
     )
+    max_fault_resets = Param(3, doc="drive fault resets before latching", min=0, max=10)
     simulate_drive = Param(False, doc="start a simulated drive on the same bus (CI)")
 
     @classmethod
@@ -57,6 +61,7 @@ class CanStage(Block):
 
     def start(self) -> None:
         self.order = CommandOrder()
+        self._fault_report = (0, 0, False)
         self._sim = None
         if self.simulate_drive:
             self._sim = SimDrive(
@@ -77,6 +82,7 @@ class CanStage(Block):
                 command_deadline_ms=self.command_deadline_ms,
                 heartbeat_ms=self.heartbeat_ms,
                 heartbeat_lost_ms=self.heartbeat_lost_ms,
+                max_fault_resets=self.max_fault_resets,
             ),
             on_warning=self.warn,
         )
@@ -107,6 +113,17 @@ class CanStage(Block):
         if not s.online or s.states != ("OPERATION ENABLED",) * 2:
             status |= STATUS_FAULT
         self.state.publish(StageState(t_us=t_us, x_um=s.x_um, y_um=s.y_um, status=status))
+        f = self.driver.faults
+        report = (f.faults, f.resets, f.latched)
+        if report != self._fault_report:  # metrics on change only
+            self._fault_report = report
+            self.metric(f"{self.name}_drive_faults", f.faults)
+            self.metric(f"{self.name}_fault_resets", f.resets)
+            self.metric(f"{self.name}_fault_latched", float(f.latched))
+
+    def acknowledge_fault(self) -> bool:
+        """The operator's go-ahead after a latched drive fault (see the driver's)."""
+        return self.driver.acknowledge_fault()
 
     def stop(self) -> None:
         self.driver.close()

@@ -43,7 +43,9 @@ class StepperStage:
         self.status = 0
 
     def set_target(self, x_um: float, y_um: float) -> None:
-        self.target = np.clip([x_um, y_um], -self.p.travel_um, self.p.travel_um)
+        # not clipped: a target beyond the travel drives the stepper into its end stop,
+        # where it sits (LIMIT status) and goes on stepping until the target changes
+        self.target = np.array([x_um, y_um], dtype=float)
 
     def advance(self, dt_s: float) -> None:
         p = self.p

@@ -7,6 +7,9 @@ from collections import deque
 
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
 from ultrafine.blocks.stage.models import (
+    STATUS_HOLD,
+    STATUS_LIMIT_X,
+    STATUS_LIMIT_Y,
     FlexureParams,
     FlexureStage,
     StepperParams,
@@ -23,7 +26,10 @@ class SimulatedStage(Block):
     command's velocity); the stage moves as its model allows, and its actual position is
     published at ``rate_hz`` (the simulator reads it, so the image moves when the stage
     does). Non-finite targets are ignored, and so are commands older than the last one
-    taken (a reordered link: ``CommandOrder``).
+    taken (a reordered link: ``CommandOrder``). An axis that sits at its travel limit for
+    ``limit_hold_ms`` is held there (fault matrix row 4): targets beyond the limit are no
+    longer pushed, HOLD is set in the status, a warning names the axis and
+    ``<name>_limit_holds`` counts it; a target back inside the travel releases it.
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -42,6 +48,7 @@ class SimulatedStage(Block):
     missed_step_prob = Param(0.002, doc="stepper: chance that a step does nothing", min=0, max=1)
     natural_hz = Param(400.0, doc="flexure: mechanical resonance", unit="Hz", gt=0)
     hysteresis_um = Param(0.02, doc="flexure: half-width of the hysteresis band", unit="um", min=0)
+    limit_hold_ms = Param(500.0, doc="hold an axis this long at its travel limit", unit="ms", gt=0)
 
     def start(self) -> None:
         if self.model == "stepper":
@@ -67,6 +74,9 @@ class SimulatedStage(Block):
         self._ramp: tuple[int, float, float, float, float] | None = None
         self._last_us = 0
         self.order = CommandOrder()
+        self._at_limit_since: list[int | None] = [None, None]
+        self.held = [False, False]  # per axis: at its limit too long, not pushed on
+        self.limit_holds = 0
 
     @on(command)
     def take(self, cmd: StageCommand) -> None:
@@ -90,11 +100,32 @@ class SimulatedStage(Block):
         if self._ramp is not None:  # the target moves on at the commanded velocity
             due, x, y, vx, vy = self._ramp
             age_s = (t_us - due) / 1e6
-            self.stage.set_target(x + vx * age_s, y + vy * age_s)
+            target = [x + vx * age_s, y + vy * age_s]
+            for axis in (0, 1):  # a held axis is not pushed beyond its limit any more
+                if self.held[axis] and abs(target[axis]) >= self.travel_um:
+                    target[axis] = float(self.stage.pos[axis])
+            self.stage.set_target(*target)
+        status = self._watch_limits(t_us, self.stage.status)
         x, y = self.stage.pos
-        self.state.publish(
-            StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=self.stage.status)
-        )
+        self.state.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
+
+    def _watch_limits(self, t_us: int, status: int) -> int:
+        for axis, bit in enumerate((STATUS_LIMIT_X, STATUS_LIMIT_Y)):
+            if not status & bit:
+                self._at_limit_since[axis], self.held[axis] = None, False
+                continue
+            since = self._at_limit_since[axis]
+            if since is None:
+                self._at_limit_since[axis] = since = t_us
+            if not self.held[axis] and t_us - since >= self.limit_hold_ms * 1000:
+                self.held[axis] = True
+                self.limit_holds += 1
+                self.metric(f"{self.name}_limit_holds", self.limit_holds)
+                self.warn(
+                    f"{self.name}: axis {'xy'[axis]} at its travel limit for "
+                    f"{(t_us - since) / 1000:.0f} ms: held there, not pushed on"
+                )
+        return status | (STATUS_HOLD if any(self.held) else 0)
 
     def stop(self) -> None:
         if self.order.dropped:  # only then: a clean run's metrics stay as they were

@@ -45,3 +45,23 @@ def test_can_stage_moves_to_a_target():
 def test_can_stage_reports_a_bus_it_cannot_open():
     with pytest.raises(StageBusError, match="interface='socketcan' channel='nosuchcan9'"):
         BlockHarness(CanStage, {"interface": "socketcan", "channel": "nosuchcan9"})
+
+
+def test_a_persistent_drive_fault_is_latched_and_reported_in_status_and_metrics():
+    h = BlockHarness(
+        CanStage, {**PARAMS, "channel": "ultrafine-block-fault", "max_fault_resets": 2}
+    )
+    try:
+        h.block._sim.inject_fault(code=0x5000, resets_to_clear=None)
+        deadline, t_us = time.monotonic() + 3.0, 0
+        while not h.block.driver.faults.latched and time.monotonic() < deadline:
+            h.tick(at_us=t_us)
+            time.sleep(0.01)
+            t_us += 10_000
+        h.tick(at_us=t_us)
+        assert h.outputs["state"][-1].status & STATUS_FAULT
+        m = {k.removeprefix(f"{h.block.name}_"): v for k, v in h.metrics.items()}
+        assert m["drive_faults"] == 1 and m["fault_resets"] == 2 and m["fault_latched"] == 1
+        assert any("latched" in w for w in h.context.warnings)
+    finally:
+        h.stop()
