@@ -43,6 +43,22 @@ def triggers(
     return tr
 
 
+def time_bases(decoder, is_th: np.ndarray, words: np.ndarray, loop_fall: int):
+    """The TIME_HIGH words of a chunk of EVT 2.0 words (or EVT 2.1's upper halves):
+    (their 28-bit values, the loop count at each, the time base in us at each, the index
+    from which events have a time). A fall of at least ``loop_fall`` from one TIME_HIGH to
+    the next is a loop of the 2^34 us counter; the decoder's carried state starts it."""
+    high = (words[is_th] & 0x0FFFFFFF).astype(np.int64)
+    if not len(high):
+        return high, high, high, 0 if decoder.have_time else len(words)
+    prev = np.empty_like(high)
+    prev[0] = decoder.time_high if decoder.have_time else high[0]
+    prev[1:] = high[:-1]
+    loops = decoder.loops + np.cumsum(prev - high >= loop_fall)
+    bases = (high << 6) + loops * _TIME_LOOP
+    return high, loops, bases, 0 if decoder.have_time else int(np.argmax(is_th))
+
+
 def carry_time(decoder, high: np.ndarray, loops: np.ndarray, bases: np.ndarray) -> None:
     """Keep the last TIME_HIGH of a chunk (its value, loop count and time base) for the next."""
     if len(high):
@@ -84,18 +100,7 @@ class Evt2Decoder:
                 self.path, start + 4 * i, f"not EVT2 data: unknown word type 0x{typ[i]:X}"
             )
         is_th = typ == TIME_HIGH
-        high = (w[is_th] & 0x0FFFFFFF).astype(np.int64)
-        if len(high):
-            prev = np.empty_like(high)
-            prev[0] = self.time_high if self.have_time else high[0]
-            prev[1:] = high[:-1]
-            loops = self.loops + np.cumsum(prev - high > _LOOP_THRESHOLD)
-            bases = (high << 6) + loops * _TIME_LOOP
-            first_th = int(np.argmax(is_th))
-        else:
-            loops = bases = high
-            first_th = len(w)
-        ok_from = 0 if self.have_time else first_th
+        high, loops, bases, ok_from = time_bases(self, is_th, w, _LOOP_THRESHOLD + 1)
 
         ev = np.flatnonzero(typ <= CD_ON)
         ev = ev[ev >= ok_from]

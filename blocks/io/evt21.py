@@ -18,12 +18,11 @@ import numpy as np
 from ..messages.events import EVENT_DTYPE
 from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at
 from .errors import EventFileError
-from .evt2 import carry_time, triggers
+from .evt2 import carry_time, time_bases, triggers
 
 EVT_NEG, EVT_POS, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED = 0x0, 0x1, 0x8, 0xA, 0xE, 0xF
 _KNOWN = np.zeros(16, dtype=bool)
 _KNOWN[[EVT_NEG, EVT_POS, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED]] = True
-_TIME_LOOP = 1 << 34
 _LOOP_THRESHOLD = (1 << 28) - 1  # OpenEB: a fall of the whole range is a loop
 _BITS = np.arange(32, dtype=np.uint64)
 
@@ -67,18 +66,7 @@ class Evt21Decoder:
                 self.path, start + 8 * i, f"not EVT 2.1 data: unknown word type 0x{typ[i]:X}"
             )
         is_th = typ == TIME_HIGH
-        high = (hi[is_th] & 0x0FFFFFFF).astype(np.int64)
-        if len(high):
-            prev = np.empty_like(high)
-            prev[0] = self.time_high if self.have_time else high[0]
-            prev[1:] = high[:-1]
-            loops = self.loops + np.cumsum(prev - high >= _LOOP_THRESHOLD)
-            bases = (high << 6) + loops * _TIME_LOOP
-            first_th = int(np.argmax(is_th))
-        else:
-            loops = bases = high
-            first_th = len(w)
-        ok_from = 0 if self.have_time else first_th
+        high, loops, bases, ok_from = time_bases(self, is_th, hi, _LOOP_THRESHOLD)
 
         cd = np.flatnonzero(typ <= EVT_POS)
         cd = cd[cd >= ok_from]
