@@ -9,7 +9,7 @@ import numpy as np
 from ultrafine.blocks.messages.harmonics import HarmonicModel
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand, StageState
-from ultrafine.blocks.messages.stage_history import mean_position
+from ultrafine.blocks.messages.stage_history import position_seen
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param
 
@@ -131,8 +131,7 @@ class PointingPid(Block):
             a = dt / (self.derivative_tau_ms / 1000 + dt)
             self.d_filtered += a * (-(y - self.last_y) / dt - self.d_filtered)
         u = self.kp * e + self.ki_hz * self.integral + self.kd_s * self.d_filtered
-        half_us = int(self.stage_window_ms * 500)
-        base = mean_position(self.stage.history, t_us - half_us, t_us + half_us, self.target)
+        base = position_seen(self.stage.history, t_us, self.stage_window_ms, self.target)
         wanted = base - u * self.pitch_um
         limited = self._limit(wanted, dt)
         if np.allclose(limited, wanted):
@@ -156,22 +155,23 @@ class PointingPid(Block):
         where it got to: a velocity that is no longer measured is not followed for ever.
         A dither goes on all the while: a still star field makes no events to find."""
         now_us = self.clock.now_us()
-        coasted_s = (now_us - self.target_t_us) / 1e6
-        if np.any(self.v_um_s) and coasted_s * 1000 >= self.coast_ms:
-            reached = self.target + self.v_um_s * coasted_s
-            self.target = np.clip(reached, -self.travel_um, self.travel_um)
+        if np.any(self.v_um_s) and (now_us - self.target_t_us) / 1000 >= self.coast_ms:
+            self.target = np.clip(self._ramp_now(), -self.travel_um, self.travel_um)
             self.target_t_us, self.v_um_s = now_us, np.zeros(2)
             self._send(self.target, self.v_um_s)
         elif self.dither_um > 0:
-            self._send(self.target + self.v_um_s * coasted_s, self.v_um_s)
+            self._send(self._ramp_now(), self.v_um_s)
 
     @every("command_hz")
     def resend(self, t_us: int) -> None:
         """Between estimates: the target where its ramp has got to, with dither and
         feed-forward as of now."""
         if self.commands:
-            coasted_s = (self.clock.now_us() - self.target_t_us) / 1e6
-            self._send(self.target + self.v_um_s * coasted_s, self.v_um_s)
+            self._send(self._ramp_now(), self.v_um_s)
+
+    def _ramp_now(self) -> np.ndarray:
+        """Where the last target's ramp has got to by now (um)."""
+        return self.target + self.v_um_s * ((self.clock.now_us() - self.target_t_us) / 1e6)
 
     def _send(self, target_um: np.ndarray, v_um_s: np.ndarray) -> None:
         now_us = self.clock.now_us()

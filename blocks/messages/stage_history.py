@@ -80,6 +80,15 @@ def mean_position(
     return np.array([tx, ty]) / covered
 
 
+def position_seen(
+    history: Iterable[StageState], t_us: int, window_ms: float, default: np.ndarray
+) -> np.ndarray:
+    """The stage position an estimate at ``t_us`` saw: the mean over its event window of
+    ``window_ms`` centred on ``t_us`` (the position at ``t_us`` for a window of 0)."""
+    half_us = int(window_ms * 500)
+    return mean_position(history, t_us - half_us, t_us + half_us, default)
+
+
 def _mean_position_arrays(
     history: Sequence[StageState], t0_us: int, t1_us: int, default: np.ndarray
 ) -> np.ndarray:

@@ -6,7 +6,7 @@ import numpy as np
 
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
 from ultrafine.blocks.messages.stage import StageCommand, StageState
-from ultrafine.blocks.messages.stage_history import mean_position
+from ultrafine.blocks.messages.stage_history import position_seen
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
 
@@ -110,8 +110,7 @@ class TranslationKalmanFilter(Block):
         return u
 
     def _stage_seen(self, t_us: int) -> np.ndarray:
-        half_us = int(self.stage_window_ms * 500)
-        return mean_position(self.stage.history, t_us - half_us, t_us + half_us, np.zeros(2))
+        return position_seen(self.stage.history, t_us, self.stage_window_ms, np.zeros(2))
 
     @on(measurement)
     def update(self, m: TranslationEstimate) -> None:
