@@ -236,6 +236,10 @@ class Block:
         rate = self.TIMERS[method]
         return float(self._params[rate]) if isinstance(rate, str) else float(rate)
 
+    def running_timers(self) -> list[str]:
+        """The timers that run, in declaration order: a rate of 0 turns a timer off."""
+        return [m for m in self.TIMERS if self.timer_rate_hz(m) > 0]
+
     @property
     def run_dir(self) -> Any:
         """The run's output folder (a pathlib.Path), for blocks that write files."""

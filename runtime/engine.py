@@ -247,9 +247,8 @@ class ProcessEngine:
                 if self.failures:
                     return
             for block in self.blocks.values():
-                for method in block.TIMERS:
-                    if block.timer_rate_hz(method) > 0:  # a rate of 0 turns a timer off
-                        self._schedule_timer(block, method)
+                for method in block.running_timers():
+                    self._schedule_timer(block, method)
             if self.clock.realtime:
                 watchdog = threading.Thread(target=self._watch, daemon=True, name="watchdog")
                 watchdog.start()

@@ -109,9 +109,7 @@ class BlockHarness:
     def run_timers(self, until_us: int) -> None:
         """Fire every timer at its nominal ticks from now until ``until_us`` (exclusive)."""
         due: list[tuple[int, int, str]] = []
-        for order, method in enumerate(self.block.TIMERS):
-            if self.block.timer_rate_hz(method) <= 0:
-                continue  # turned off, as in a graph
+        for order, method in enumerate(self.block.running_timers()):
             period = 1e6 / self.block.timer_rate_hz(method)
             k = int(-(-self.now_us // period))  # first tick at or after now
             while round(k * period) < until_us:
