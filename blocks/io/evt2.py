@@ -13,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..messages.events import EVENT_DTYPE
-from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at
-from .errors import EventFileError
+from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at, unknown_word_error
 
 CD_OFF, CD_ON, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED = 0x0, 0x1, 0x8, 0xA, 0xE, 0xF
 _KNOWN = np.zeros(16, dtype=bool)
@@ -96,9 +95,7 @@ class Evt2Decoder:
         bad = ~_KNOWN[typ]
         if bad.any():
             i = int(np.argmax(bad))
-            raise EventFileError(
-                self.path, start + 4 * i, f"not EVT2 data: unknown word type 0x{typ[i]:X}"
-            )
+            raise unknown_word_error(self.path, start + 4 * i, "EVT2", int(typ[i]))
         is_th = typ == TIME_HIGH
         high, loops, bases, ok_from = time_bases(self, is_th, w, _LOOP_THRESHOLD + 1)
 

@@ -16,8 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..messages.events import EVENT_DTYPE
-from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at
-from .errors import EventFileError
+from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at, unknown_word_error
 from .evt2 import carry_time, time_bases, triggers
 
 EVT_NEG, EVT_POS, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED = 0x0, 0x1, 0x8, 0xA, 0xE, 0xF
@@ -62,9 +61,7 @@ class Evt21Decoder:
         bad = ~_KNOWN[typ]
         if bad.any():
             i = int(np.argmax(bad))
-            raise EventFileError(
-                self.path, start + 8 * i, f"not EVT 2.1 data: unknown word type 0x{typ[i]:X}"
-            )
+            raise unknown_word_error(self.path, start + 8 * i, "EVT 2.1", int(typ[i]))
         is_th = typ == TIME_HIGH
         high, loops, bases, ok_from = time_bases(self, is_th, hi, _LOOP_THRESHOLD)
 
