@@ -88,6 +88,22 @@ def resolve_port(ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: in
     return block, port
 
 
+def resolve_outputs(
+    ld, refs: list[Any], blocks: dict[str, BlockSpec], line: int
+) -> list[tuple[str, str]]:
+    """Output ports named ``block.port`` (``all``: every output of every block), each once,
+    in the order given; bad names are reported at ``line``."""
+    out: list[tuple[str, str]] = []
+    for ref in refs:
+        if ref == "all":
+            out += [(b.name, p) for b in blocks.values() for p in b.cls.OUTPUTS]
+            continue
+        found = resolve_port(ld, ref, blocks, "OUTPUTS", line)
+        if found is not None:
+            out.append(found)
+    return list(dict.fromkeys(out))
+
+
 def edge_policy(ld, item: LineDict, values: dict[str, Any]) -> dict[str, Any] | None:
     out: dict[str, Any] = {}
     ok = True

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from .graph_edges import resolve_port
+from .graph_edges import resolve_outputs
 
 RECORD_KEYS = ("path", "ports", "flush_s", "foxglove")
 DEFAULT_PATH = "recording.mcap"
@@ -68,15 +68,8 @@ def load_record(ld: Any, doc: Any, blocks: dict, extra: list[str]) -> RecordSpec
         refs, line = _as_list(ports), node.line("ports")
     elif node is not None:
         refs = _as_list(node)
-    out: list[tuple[str, str]] = []
-    for ref in refs + list(extra):
-        if ref == "all":
-            out += [(b.name, p) for b in blocks.values() for p in b.cls.OUTPUTS]
-            continue
-        found = resolve_port(ld, ref, blocks, "OUTPUTS", line)
-        if found is not None:
-            out.append(found)
-    return RecordSpec(list(dict.fromkeys(out)), path, float(flush_s), foxglove)
+    recorded = resolve_outputs(ld, refs + list(extra), blocks, line)
+    return RecordSpec(recorded, path, float(flush_s), foxglove)
 
 
 def _as_list(node: Any) -> list:

@@ -27,7 +27,7 @@ from typing import Any
 
 from . import registry
 from .graph import DEFAULT_PROCESS, BlockSpec, EdgeSpec, Graph, ProcessSpec
-from .graph_edges import load_edges, resolve_port
+from .graph_edges import load_edges, resolve_outputs
 from .graph_hosts import load_hosts
 from .graph_problems import GraphError, Problem, suggest
 from .graph_record import load_record
@@ -317,12 +317,4 @@ def _load_expose(
     node = doc.get("expose") or []
     refs = (node if isinstance(node, list) else [node]) + list(extra)
     line = doc.line("expose") if "expose" in doc else 1
-    out: list[tuple[str, str]] = []
-    for ref in refs:
-        if ref == "all":
-            out += [(b.name, p) for b in blocks.values() for p in b.cls.OUTPUTS]
-            continue
-        found = resolve_port(ld, ref, blocks, "OUTPUTS", line)
-        if found is not None:
-            out.append(found)
-    return list(dict.fromkeys(out))
+    return resolve_outputs(ld, refs, blocks, line)
