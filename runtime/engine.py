@@ -58,6 +58,12 @@ class RunContext:
         print(f"ultrafine: warning: {message}", file=sys.stderr)
         self._engine.warnings.append(message)
 
+    def runtime_stats(self) -> dict[str, Any]:
+        """This process's handler times, cycle slips and link latency (runtime_view)."""
+        from .runtime_view import runtime_view
+
+        return runtime_view(self._engine)
+
 
 class BlockFailure(RuntimeError):
     """A block's handler or hook raised; the run stops and reports it by name."""
@@ -239,19 +245,10 @@ class ProcessEngine:
         """Start every block, run the loop until the end, stop every block (always)."""
         duration_s = duration_s if duration_s is not None else self.graph.duration_s
         end_us = None if duration_s is None else int(round(duration_s * 1e6))
-        watchdog = None
         wall0 = time.perf_counter()
         try:
-            for name, block in self.blocks.items():
-                self._guard(name, "start", block.start)
-                if self.failures:
-                    return
-            for block in self.blocks.values():
-                for method in block.running_timers():
-                    self._schedule_timer(block, method)
-            if self.clock.realtime:
-                watchdog = threading.Thread(target=self._watch, daemon=True, name="watchdog")
-                watchdog.start()
+            if not self.begin():
+                return
             self.scheduler.run(end_us)
             self.end_graph_s = (
                 self.clock.now_s() if end_us is None else min(self.clock.now_s(), end_us / 1e6)
@@ -261,6 +258,30 @@ class ProcessEngine:
         finally:
             self.wall_s = time.perf_counter() - wall0
             self.stop_blocks()
+
+    def begin(self) -> bool:
+        """Start every block and its timers (and, in real time, the handler watchdog):
+        the first part of ``run``. False when a block's start failed."""
+        for name, block in self.blocks.items():
+            self._guard(name, "start", block.start)
+            if self.failures:
+                return False
+        for block in self.blocks.values():
+            for method in block.running_timers():
+                self._schedule_timer(block, method)
+        if self.clock.realtime:
+            threading.Thread(target=self._watch, daemon=True, name="watchdog").start()
+        return True
+
+    def advance(self, end_us: int) -> bool:
+        """After ``begin``: run the loop on up to graph time ``end_us`` (a long run in
+        segments, e.g. tools/soak.py). False when the run stopped for another reason (a
+        failure, a stop request, nothing left to do)."""
+        if self.scheduler.stop_reason == "duration reached":
+            self.scheduler.stop_reason = None
+        self.scheduler.run(end_us)
+        self.end_graph_s = min(self.clock.now_s(), end_us / 1e6)
+        return self.scheduler.stop_reason == "duration reached"
 
     def stop_blocks(self) -> None:
         if getattr(self, "_stopped", False):
@@ -273,8 +294,8 @@ class ProcessEngine:
             self.recorder.close()  # after stop: what blocks publish while stopping is kept
 
     def _watch(self) -> None:
-        reported = None
-        while self.scheduler.stop_reason is None:
+        reported = None  # between the segments of advance() too: until stop_blocks
+        while not getattr(self, "_stopped", False):
             time.sleep(0.01)
             current = self.current
             if current is None or current == reported:
