@@ -228,6 +228,13 @@ class Block:
         """Report a problem that does not stop the run (shown, and kept in run.json)."""
         self._context.warn(f"block {self.name!r}: {message}")
 
+    def runtime_stats(self) -> dict[str, Any] | None:
+        """A read-only summary of this process's runtime: per-block handler time, cycle
+        slips and the latency of edges from other hosts (runtime/runtime_view.py), built
+        when asked. None where no engine runs the block (BlockHarness)."""
+        view = getattr(self._context, "runtime_stats", None)
+        return view() if view is not None else None
+
     def stop_graph(self) -> None:
         """Ask the runtime to end the run after the current handler."""
         self._context.request_stop(f"block {self.name!r} asked to stop")

@@ -112,3 +112,18 @@ class FilterState(TranslationEstimate):
     state_cov: Any = None
     gated: bool = False
     gated_total: int = 0
+
+
+@message
+class TrackerMap(Message):
+    """What the tracker matched in one window, for display: each map star where the tracker
+    puts it on the sensor now (the map plus the fitted translation, px) and, when it was
+    matched, the detection it was matched to (``match_*_px``; NaN when unmatched).
+    ``t_end_us`` is the end of the window (the StarList's)."""
+
+    t_end_us: int = 0
+    state: str = "acquiring"
+    x_px: Any = None  # float64 per map star
+    y_px: Any = None
+    match_x_px: Any = None  # float64, NaN where the map star was not matched
+    match_y_px: Any = None

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ultrafine.blocks.messages.perception import StarList, TranslationEstimate
+from ultrafine.blocks.messages.perception import StarList, TrackerMap, TranslationEstimate
 from ultrafine.blocks.perception.matching import best_translation
+from ultrafine.blocks.perception.tracker_view import tracker_map
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.messages import take_rows
 from ultrafine.runtime.params import Param
@@ -25,6 +26,9 @@ class StarTracker(Block):
 
     stars = Input(StarList, doc="detected stars")
     estimate = Output(TranslationEstimate, doc="translation of the star field (px)")
+    map_view = Output(
+        TrackerMap, doc="map stars on the sensor and their matches, for display (when wired)"
+    )
     min_stars = Param(3, doc="matched stars needed for an estimate", min=1)
     gate_px = Param(6.0, doc="how far from its prediction a star is looked for", unit="px", gt=0)
     search_px = Param(200.0, doc="how far a lost or jumping field is searched", unit="px", gt=0)
@@ -118,6 +122,8 @@ class StarTracker(Block):
         self.origin_window = (self._stamp(s.t_start_us), self._stamp(s.t_end_us))
         self.t_est, self.v_est, self.t_last_us = np.zeros(2), np.zeros(2), s.t_end_us
         self.estimates += 1
+        every = np.arange(det.shape[0])
+        self._show(s, det, every, every)
         cov = np.eye(2) * self.centroid_sigma_px**2 / det.shape[0]
         self._publish(s, True, det.shape[0], self.origin_t_us, cov, det.shape[0], 0.0)
 
@@ -130,6 +136,7 @@ class StarTracker(Block):
         self.state, self.failures = "tracking", 0
         self.misses += 1
         self.misses[m.map_idx] = 0
+        self._show(s, det, m.map_idx, m.det_idx)
         self._maintain(det, m)
         self.estimates += 1
         self._publish(
@@ -179,7 +186,23 @@ class StarTracker(Block):
         self.misses += 1
         if self.failures >= self.lost_after:
             self.state = "lost"
+        self._show(s, det, None, None)
         self._publish(s, False, det.shape[0])
+
+    def _show(self, s: StarList, det: np.ndarray, map_idx, det_idx) -> None:
+        if self.map_view.connected:  # for display only: no work when nobody looks
+            self.map_view.publish(
+                tracker_map(
+                    self.map,
+                    self.t_est,
+                    det,
+                    map_idx,
+                    det_idx,
+                    t_us=s.t_end_us,
+                    t_end_us=s.t_end_us,
+                    state=self.state,
+                )
+            )
 
     def _publish(
         self,
