@@ -1,0 +1,53 @@
+# sim-closed-loop.yaml with the live view (docs/monitor.md): the same loop, blocks and
+# connections, plus a Monitor block that serves a page on http://127.0.0.1:8050/. It runs
+# in real time by default so that a person can watch (--set clock=virtual: as fast as the
+# CPU allows, with the same metrics as sim-closed-loop.yaml). The monitor's inputs have
+# no handlers: it takes the newest samples at its own rate and never holds up the loop.
+name: sim-closed-loop-monitor
+clock: "${clock}"
+seed: "${seed}"
+duration_s: "${duration_s}"
+vars:
+  clock: {default: realtime, choices: [realtime, virtual], doc: "realtime: watchable; virtual: as fast as possible"}
+  monitor_address: {default: 127.0.0.1, doc: "address the page is served on"}
+  monitor_port: {default: 8050, min: 0, max: 65535, doc: "port of the page (0: a free one)"}
+  monitor_hz: {default: 4.0, min: 0.1, max: 50, doc: "page updates per second"}
+  trajectory: {default: circle, choices: [linear, square, circle, none], doc: "paper Table 3"}
+  noise: {default: 1.0e-8, min: 0, doc: "paper noise level (0, 1e-9 .. 1e-7)"}
+  duration_s: {default: 60.0, min: 0, doc: "graph time to simulate"}
+  seed: {default: 1, doc: "random seed"}
+  ra_deg: {default: 30.0, doc: "boresight right ascension (deg)"}
+  dec_deg: {default: 30.0, doc: "boresight declination (deg)"}
+  stage: {default: stepper, choices: [stepper, flexure], doc: "stage model"}
+  loop_hz: {default: 10.0, min: 1, max: 2000, doc: "control loop rate (the paper: 10 Hz)"}
+  window_ms: {default: 0.0, min: 0, doc: "events per estimate: the last window_ms (0: one loop period; longer: a sliding window, for fast loops)"}
+  dither_um: {default: 0.0, min: 0, doc: "radius of a circular stage dither that keeps a stabilised field visible (0: off)"}
+  dither_hz: {default: 25.0, min: 0.1, doc: "dither frequency: a whole number of turns per window_ms"}
+blocks:
+  - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
+  - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
+  - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}
+  - {name: hot_pixels, type: HotPixelFilter}
+  - {name: median, type: MedianFilter}
+  - {name: detector, type: StarDetector}
+  - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
+  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}"}}
+  - {name: stage, type: SimulatedStage, params: {model: "${stage}"}}
+  - {name: evaluation, type: ClosedLoopEvaluation}
+  - {name: monitor, type: Monitor, params: {address: "${monitor_address}", port: "${monitor_port}", rate_hz: "${monitor_hz}"}}
+connections:
+  - {from: pointing.drift, to: camera.drift}
+  - {from: camera.events, to: batcher.packets}
+  - {from: batcher.frame, to: [hot_pixels.frame, monitor.frame]}
+  - {from: hot_pixels.out, to: median.frame}
+  - {from: median.out, to: [detector.frame, monitor.clean]}
+  - {from: detector.stars, to: [tracker.stars, monitor.stars]}
+  - {from: tracker.estimate, to: [kalman.measurement, monitor.estimate]}
+  - {from: tracker.map_view, to: monitor.matches}
+  - {from: kalman.state, to: [pid.estimate, evaluation.estimate, monitor.state]}
+  - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
+  - {from: pid.command, to: monitor.command}
+  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}
+  - {from: stage.state, to: monitor.stage}
+  - {from: camera.truth, to: evaluation.truth}
