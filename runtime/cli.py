@@ -133,6 +133,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return module.main(args.rest)
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from ultrafine.tools.reproduce import main as reproduce_main
+
+    return reproduce_main(args.rest)
+
+
 def cmd_inspect(args: argparse.Namespace) -> int:
     if args.file.lower().endswith(".mcap"):  # a recording (docs/recording.md)
         from .recording_inspect import main as inspect_recording
@@ -151,6 +157,12 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     except EventFileError as exc:
         return _usage_error(str(exc))
     return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from ultrafine.blocks.monitor.view import serve_recording
+
+    return serve_recording(args.recording, address=args.address, port=args.port, rerun=args.rerun)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -221,6 +233,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own options")
     p.set_defaults(fn=cmd_bench)
 
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper's experiments and ours; report.md, figures, results.json",
+        add_help=False,
+    )
+    p.add_argument("rest", nargs=argparse.REMAINDER, help="reproduce's own options (--help)")
+    p.set_defaults(fn=cmd_reproduce)
+
+    p = sub.add_parser("view", help="the monitor's page for an MCAP recording (docs/monitor.md)")
+    p.add_argument("recording", help=".mcap recording of the monitored ports")
+    p.add_argument("--address", default="127.0.0.1", help="address to serve on (127.0.0.1)")
+    p.add_argument("--port", type=int, default=8050, help="TCP port (8050; 0: a free one)")
+    p.add_argument("--rerun", metavar="OUT.rrd", help="write a Rerun recording instead")
+    p.set_defaults(fn=cmd_view)
+
     p = sub.add_parser("inspect", help="summarise an event file or an MCAP recording")
     p.add_argument("file", help="event file (Prophesee RAW: EVT 3.0 or EVT 2.0) or .mcap recording")
     p.add_argument("--json", action="store_true")
@@ -229,7 +256,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if getattr(args, "fn", None) is cmd_reproduce:  # its options are its own (--quick ...)
+        args.rest = extra + args.rest
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.fn(args)
     except BrokenPipeError:

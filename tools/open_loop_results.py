@@ -1,4 +1,4 @@
-"""``ultrafine bench open-loop``: regenerate docs/results.md, the open-loop tracking results.
+"""``ultrafine bench open-loop``: regenerate docs/results-open-loop.md (open-loop tracking).
 
 For every trajectory (linear, square, circle) and paper noise level (0, 1e-9 .. 1e-6) it
 runs two graphs through :func:`ultrafine.runtime.runner.run_graph`, each run in a fresh
@@ -16,7 +16,7 @@ missed; two hand-written SVG plots go beside it: RMSE vs noise level, and one tr
 example (circle at 1e-8, 10 Hz). No number in the report is written here: all come from
 the runs, so rerunning the command after a change to the graphs or blocks refreshes them.
 
-    python -m ultrafine.tools.open_loop_results --out docs/results.md [--duration S]
+    python -m ultrafine.tools.open_loop_results --out docs/results-open-loop.md [--duration S]
         [--seeds N] [--jobs N]
 """
 
@@ -127,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         argv,
         module="ultrafine.tools.open_loop_results",
         description=__doc__.splitlines()[0],
-        out_default="docs/results.md",
+        out_default="docs/results-open-loop.md",
         duration_help=(
             "graph time per run, both modes (default: 20 s at 10 Hz, 10 s high-frequency)"
         ),

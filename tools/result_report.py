@@ -1,4 +1,4 @@
-"""The markdown of docs/results.md from the open-loop cells: header, summary and tables."""
+"""The markdown of docs/results-open-loop.md from the open-loop cells: header, summary, tables."""
 
 from __future__ import annotations
 

@@ -218,6 +218,8 @@ def _summary(res: dict[str, Any], done: int, total: int) -> str:
 
 def failed_result(task: dict[str, Any], no_rows: str, problem: str) -> dict[str, Any]:
     out = {k: task[k] for k in ("mode", "trajectory", "noise", "seed", "duration_s")}
+    if "task_id" in task:  # lets a caller match results that finish out of order
+        out["task_id"] = task["task_id"]
     out.update(status="failed", problems=[problem], metrics={}, wall_s=0.0)
     out[no_rows] = None
     return out

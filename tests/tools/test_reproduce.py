@@ -1,0 +1,156 @@
+"""``ultrafine reproduce``: the matrix, the cache, the runs and the report, for real."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+
+import pytest
+
+from ultrafine.tools.reproduce import main
+from ultrafine.tools.reproduce_cache import Cache, code_version, task_key
+from ultrafine.tools.reproduce_cells import Cells
+from ultrafine.tools.reproduce_matrix import Experiment, experiments, make_tasks
+from ultrafine.tools.reproduce_progress import Progress
+from ultrafine.tools.reproduce_runs import run_all
+
+
+@pytest.mark.parametrize("quick", [True, False])
+def test_matrix_covers_the_paper_and_keeps_rows_of_points_it_runs(quick):
+    exps = experiments(quick)
+    keys = {e.key for e in exps}
+    assert {
+        "open_10hz",
+        "open_hf",
+        "closed_stepper10",
+        "closed_flexure500",
+        "realistic",
+        "compute",
+    } <= keys
+    assert {
+        "sweep_magnitude",
+        "sweep_stars",
+        "sweep_window_kf",
+        "sweep_rate_stepper",
+        "sweep_rate_flexure",
+        "sweep_lag",
+    } <= keys
+    for e in exps:
+        for kept in e.keep:  # a kept point that is not run would silently lose its figure
+            assert kept in e.points, (e.key, kept)
+    tasks = make_tasks(exps)
+    assert [t["task_id"] for t in tasks] == list(range(len(tasks)))
+    if not quick:
+        t4 = [t for t in tasks if t["experiment"] == "closed_stepper10"]
+        assert len({(t["trajectory"], t["noise"]) for t in t4}) == 9  # every Table 4 cell
+        assert all(e.seeds >= 3 for e in exps if e.key.startswith(("open_", "closed_")))
+
+
+def _tiny(seeds: int = 2, **point) -> Experiment:
+    return Experiment(
+        "open_10hz",
+        "tiny",
+        "sim-open-loop.yaml",
+        ({"trajectory": "circle", "noise": 1e-8, **point},),
+        seeds,
+        1.5,
+        keep=({"trajectory": "circle", "noise": 1e-8, **point},),
+        rows_file="trajectory.csv",
+        columns=("t_us", "est_x_px", "true_x_px"),
+    )
+
+
+def test_cache_key_follows_the_resolved_graph():
+    a, b = make_tasks([_tiny()])
+    (c,) = make_tasks([_tiny(1, window_ms=50.0)])
+    assert task_key(a, "m") == task_key(dict(a), "m")
+    assert task_key(a, "m") != task_key(b, "m")  # another seed
+    assert task_key(a, "m") != task_key(c, "m")  # another var
+    assert len(code_version()) == 64
+
+
+def test_cache_stores_only_ok_results_and_survives_a_corrupt_entry(tmp_path):
+    cache = Cache(tmp_path)
+    cache.put("ab" * 32, {"status": "failed"})
+    assert cache.get("ab" * 32) is None
+    cache.put("cd" * 32, {"status": "ok", "metrics": {"x": 1.0}})
+    assert cache.get("cd" * 32)["metrics"] == {"x": 1.0}
+    (tmp_path / "cd" / f"{'cd' * 32}.json").write_text("{not json")
+    assert cache.get("cd" * 32) is None
+    assert Cache(None).get("cd" * 32) is None
+
+
+def test_runs_in_parallel_then_from_the_cache_with_the_same_numbers(tmp_path):
+    bad = Experiment(
+        "open_hf", "bad", "sim-high-frequency.yaml", ({"trajectory": "zigzag"},), 1, 1.0
+    )
+    tasks = make_tasks([_tiny(), bad])
+    for t, i in zip(tasks, range(len(tasks)), strict=True):
+        t["task_id"] = i
+    log = io.StringIO()
+    first = run_all(tasks, jobs=2, cache=Cache(tmp_path), machine="m", timeout_s=120, stream=log)
+    assert [r["status"] for r in first] == ["ok", "ok", "failed"]
+    assert "zigzag" in " ".join(first[2]["problems"])  # the loader's error, not a crash
+    assert first[0]["rows"] and set(first[0]["rows"][0]) == {"t_us", "est_x_px", "true_x_px"}
+    assert first[1]["rows"] is None  # only the first seed keeps rows
+    assert "3/3 runs" in log.getvalue() and "left ~" in log.getvalue()
+    again = run_all(
+        tasks, jobs=2, cache=Cache(tmp_path), machine="m", timeout_s=120, stream=io.StringIO()
+    )
+    assert [r["cached"] for r in again] == [True, True, False]
+    assert again[0]["metrics"] == first[0]["metrics"]
+    cells = Cells(first)
+    cell = cells.find("open_10hz", trajectory="circle", noise=1e-8)
+    assert cell.runs == 2 and cell.ci("rmse_arcsec") is not None  # two seeds: an interval
+    assert cells.find("open_10hz", trajectory="square") is None
+
+
+def test_progress_learns_the_cost_of_an_experiment():
+    tasks = make_tasks([_tiny(3)])
+    progress = Progress(tasks, jobs=1, stream=io.StringIO())
+    before = progress.expected_s(tasks[1])
+    progress.finished(0, {"status": "ok", "wall_s": 3.0 + 15.0})  # 10 s per graph second
+    assert progress.expected_s(tasks[1]) > before
+    assert progress.left_s() == pytest.approx(2 * (3.0 + 10.0 * 1.5))
+
+
+def test_command_writes_report_figures_and_json_then_reuses_the_cache(tmp_path):
+    out, cache, pub = tmp_path / "out", tmp_path / "cache", tmp_path / "docs" / "results.md"
+    args = [
+        "--quick",
+        "--only",
+        "closed_stepper10",
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+        "--cache",
+        str(cache),
+        "--publish",
+        str(pub),
+    ]
+    assert main(args) == 0
+    report = (out / "report.md").read_text()
+    for paper in ("2.61", "2.73", "3.87", "4.29", "3.74", "4.63"):  # Table 4 at 1e-8
+        assert f"| {paper} |" in report
+    assert "fig12-ellipse-closed_stepper10.png" in report
+    assert (out / "fig12-ellipse-closed_stepper10.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "](../out/fig12-ellipse-closed_stepper10.png)" in pub.read_text()
+    data = json.loads((out / "results.json").read_text())
+    assert data["meta"]["runs"] == {"total": 3, "cached": 0, "computed": 3, "failed": 0}
+    sig = {c["point"]["trajectory"]: c["metrics"]["sigma_x_arcsec"]["mean"] for c in data["cells"]}
+    assert set(sig) == {"linear", "square", "circle"} and all(v > 0 for v in sig.values())
+    assert main(args) == 0
+    data = json.loads((out / "results.json").read_text())
+    assert data["meta"]["runs"]["cached"] == 3
+
+
+def test_cli_verb_and_bad_arguments():
+    cmd = [sys.executable, "-m", "ultrafine.runtime.cli", "reproduce"]
+    listed = subprocess.run([*cmd, "--list"], capture_output=True, text=True, timeout=60)
+    assert listed.returncode == 0 and "closed_stepper10" in listed.stdout
+    bad = subprocess.run([*cmd, "--only", "nope"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "unknown experiment(s) nope" in bad.stderr
+    assert main(["--jobs", "0"]) == 2

@@ -1,0 +1,183 @@
+"""Beyond the paper: the sweeps of ``ultrafine reproduce``, one figure and one table each.
+
+Accuracy against the star magnitude limit, the number of stars in view, the batch window,
+the loop rate per stage type, and the low-light centroid lag (NOTES.md). :data:`SWEEPS`
+says what each plots; :func:`figure` draws one (PNG), :func:`section` writes its report
+section around the figure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from ultrafine.tools.reproduce_cells import Cell, Cells
+from ultrafine.tools.reproduce_figures import pyplot, save
+
+
+@dataclasses.dataclass(frozen=True)
+class Line:
+    experiment: str
+    label: str
+    x: str  # the point's key (or a metric, with x_metric) on the x axis
+    where: tuple[tuple[str, float], ...] = ()  # point values a cell must have
+
+
+@dataclasses.dataclass(frozen=True)
+class Sweep:
+    key: str
+    title: str
+    lines: tuple[Line, ...]
+    y: str  # the metric on the y axis
+    xlabel: str
+    ylabel: str
+    logx: bool = False
+    x_metric: bool = False  # x is a metric of the cell (its mean), not a point value
+    note: str = ""
+
+
+SWEEPS = (
+    Sweep(
+        "magnitude",
+        "Accuracy against the star magnitude limit",
+        (Line("sweep_magnitude", "circle, 1e-8, 10 Hz + KF", "camera.mag_limit"),),
+        "rmse_arcsec",
+        "faintest star simulated (G mag)",
+        "RMSE (arcsec)",
+        note="Fainter limits put more stars in view (metric stars_in_view in the table).",
+    ),
+    Sweep(
+        "stars",
+        "Accuracy against the number of stars in view",
+        (Line("sweep_stars", "8 boresights x G <= 9, 10", "stars_in_view"),),
+        "rmse_arcsec",
+        "stars in view",
+        "RMSE (arcsec)",
+        x_metric=True,
+        note="The dashed line is the best fit of a / sqrt(N), the centroiding law.",
+    ),
+    Sweep(
+        "window",
+        "Accuracy against the batch window",
+        (
+            Line("sweep_window_kf", "with KF, vs truth without jitter (circle 1e-8)", "window_ms"),
+            Line("sweep_window_hf", "no filter, vs truth with jitter (circle 1e-7)", "window_ms"),
+        ),
+        "rmse_arcsec",
+        "batch window (ms)",
+        "RMSE (arcsec)",
+        logx=True,
+    ),
+    Sweep(
+        "rate",
+        "Closed loop against loop rate, per stage type",
+        (
+            Line("sweep_rate_stepper", "stepper, one loop period of events", "loop_hz"),
+            Line("sweep_rate_flexure", "flexure, 200 ms window + dither", "loop_hz"),
+        ),
+        "rms_radial_arcsec",
+        "loop rate (Hz)",
+        "true RMS radial residual (arcsec)",
+        logx=True,
+        note="Circle trajectory, noise 1e-8 (0.84 arcsec jitter per axis).",
+    ),
+    Sweep(
+        "lag",
+        "The low-light centroid lag",
+        (
+            Line(
+                "sweep_lag",
+                "no compensation (tracker latency_ms 0)",
+                "camera.tau_max_us",
+                (("tracker.latency_ms", 0.0),),
+            ),
+            Line(
+                "sweep_lag",
+                "compensated (tracker latency_ms 35)",
+                "camera.tau_max_us",
+                (("tracker.latency_ms", 35.0),),
+            ),
+        ),
+        "rmse_arcsec",
+        "slowest photoreceptor time constant, tau_max_us (us)",
+        "RMSE (arcsec)",
+        logx=True,
+        note="Linear trajectory (18 arcsec/s), noise 1e-9. A dark pixel's slow "
+        "photoreceptor makes faint stars' events trail the star; the tracker's "
+        "latency_ms (35 ms, a ground calibration) shifts the estimate's time to match.",
+    ),
+)
+
+
+def _cells(cells: Cells, line: Line) -> list[Cell]:
+    return [c for c in cells.of(line.experiment) if all(c.point.get(k) == v for k, v in line.where)]
+
+
+def _xy(sweep: Sweep, cells: list[Cell]) -> list[tuple[float, float, float]]:
+    pts = []
+    for c in cells:
+        x = c.mean(sweep.lines[0].x) if sweep.x_metric else c.point.get(sweep.lines[0].x)
+        y = c.mean(sweep.y)
+        if x is not None and y is not None:
+            pts.append((float(x), y, c.ci(sweep.y) or 0.0))
+    return sorted(pts)
+
+
+def figure(sweep: Sweep, cells: Cells, out_dir: Path) -> str | None:
+    """Draw one sweep (None: no data)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    drawn = False
+    for line in sweep.lines:
+        pts = _xy(dataclasses.replace(sweep, lines=(line,)), _cells(cells, line))
+        if not pts:
+            continue
+        drawn = True
+        xs, ys, es = (np.array(v) for v in zip(*pts, strict=True))
+        style = "o" if sweep.x_metric else "o-"
+        ax.errorbar(xs, ys, yerr=es, fmt=style, capsize=3, label=line.label)
+        if sweep.x_metric and len(xs) > 1 and np.all(xs > 0):
+            a = float(np.sum(ys / np.sqrt(xs)) / np.sum(1.0 / xs))  # least squares of a/sqrt(N)
+            grid = np.linspace(xs.min(), xs.max(), 100)
+            ax.plot(grid, a / np.sqrt(grid), "k--", lw=1, label=f"{a:.2f} / sqrt(N)")
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set(xlabel=sweep.xlabel, ylabel=sweep.ylabel, title=sweep.title)
+    if sweep.logx:
+        ax.set_xscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return save(fig, out_dir, f"beyond-{sweep.key}.png")
+
+
+def section(sweep: Sweep, cells: Cells, out_dir: Path, prefix: str) -> list[str]:
+    """The sweep's report section: its figure, then a table of every cell."""
+    name = figure(sweep, cells, out_dir)
+    lines = [f"### {sweep.title}", ""]
+    if name is None:
+        return lines + ["Not run (or every run failed).", ""]
+    lines += [f"![{sweep.title}]({prefix}{name})", ""]
+    if sweep.note:
+        lines += [sweep.note, ""]
+    lines += [
+        "| experiment | point | runs | " + f"{sweep.y} | stars_in_view | tracked |",
+        "| --- | --- | ---: | ---: | ---: | ---: |",
+    ]
+    seen = set()
+    for line in sweep.lines:
+        for c in _cells(cells, line):
+            if id(c) in seen:
+                continue
+            seen.add(id(c))
+            point = " ".join(
+                f"`{k}={v:g}`" if isinstance(v, float) else f"`{k}={v}`" for k, v in c.point.items()
+            )
+            lines.append(
+                f"| {c.experiment} | {point} | {c.runs - c.failed}/{c.runs} | "
+                f"{c.text(sweep.y)} | {c.text('stars_in_view', 3)} | "
+                f"{c.text('tracked_fraction', 3)} |"
+            )
+    return lines + [""]
