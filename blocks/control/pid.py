@@ -22,7 +22,8 @@ class PointingPid(Block):
     optional feed-forward of the filter's velocity over ``lead_ms`` (the loop's delay).
     Output is limited in size (travel) and slew (um per s); the integrator stops
     (anti-windup) while the output is limited. Invalid estimates hold the last target
-    and freeze the integrator: silence is not an error to act on. An optional circular
+    and freeze the integrator: silence is not an error to act on; so do estimates older
+    than ``max_age_ms`` on arrival (a loop overrun: stale work). An optional circular
     dither keeps a stabilised star field moving enough to make events.
     """
 
@@ -103,6 +104,14 @@ class PointingPid(Block):
         min=0,
     )
 
+    max_age_ms = Param(
+        1000.0,
+        doc="an estimate older than this when it arrives (a loop overrun, a stalled "
+        "upstream) is not acted on: the target holds, counted in <name>_stale_estimates",
+        unit="ms",
+        gt=0,
+    )
+
     def start(self) -> None:
         self.target = np.zeros(2)  # um, absolute, without the dither
         self.target_t_us = 0
@@ -112,11 +121,18 @@ class PointingPid(Block):
         self.last_y: np.ndarray | None = None
         self.last_t_us: int | None = None
         self.seq = 0
-        self.saturated = self.commands = 0
+        self.saturated = self.commands = self.stale = 0
 
     @on(estimate)
     def control(self, s: FilterState) -> None:
         if not s.valid:
+            self._hold()
+            return
+        if self.clock.now_us() - s.t_us > self.max_age_ms * 1000:  # stale work: dropped
+            self.stale += 1
+            if self.stale == 1:
+                self.warn(f"{self.name}: an estimate {self.clock.now_us() - s.t_us} us old: held")
+            self.metric(f"{self.name}_stale_estimates", self.stale)
             self._hold()
             return
         y = np.array([s.x_px, s.y_px])
