@@ -1,7 +1,9 @@
 """Where block types come from: the ``ultrafine.blocks`` package, installed plugins
 (entry point group ``ultrafine.blocks``), and ``package.module:ClassName`` paths in a graph.
 
-A block's type name is its class name (``Gain``), unless the class sets ``TYPE``.
+A block's type name is its class name (``Gain``), unless the class sets ``TYPE``. A module
+of ``ultrafine.blocks`` that needs an optional package that is not installed (numba for
+the compiled EVT 3.0 decoder, say) is skipped, and an unknown type names what was skipped.
 """
 
 from __future__ import annotations
@@ -28,6 +30,21 @@ def type_name(cls: type[Block]) -> str:
     return cls.__dict__.get("TYPE", cls.__name__)
 
 
+#: modules of ultrafine.blocks skipped for a missing optional package: module -> reason
+SKIPPED: dict[str, str] = {}
+
+
+def _import_optional(name: str):
+    """Import a module of ours; None (noted in SKIPPED) if a package outside it is missing."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name is None or exc.name.split(".")[0] == "ultrafine":
+            raise  # our own module is missing: a real error
+        SKIPPED[name] = f"needs {exc.name!r}, which is not installed"
+        return None
+
+
 @lru_cache(maxsize=1)
 def builtin_blocks() -> dict[str, type[Block]]:
     """Every block class in ultrafine.blocks and in installed plugins, by type name."""
@@ -35,7 +52,9 @@ def builtin_blocks() -> dict[str, type[Block]]:
     package = importlib.import_module("ultrafine.blocks")
     modules = [package]
     for info in pkgutil.walk_packages(package.__path__, prefix="ultrafine.blocks."):
-        modules.append(importlib.import_module(info.name))
+        module = _import_optional(info.name)
+        if module is not None:
+            modules.append(module)
     for ep in metadata.entry_points(group="ultrafine.blocks"):
         modules.append(ep.load())
     for module in modules:
@@ -71,4 +90,5 @@ def resolve(name: str) -> type[Block]:
     if not close:
         lowered = {k.lower(): k for k in blocks}
         close = [lowered[name.lower()]] if name.lower() in lowered else []
-    raise UnknownBlockType(name, close[0] if close else None)
+    skipped = "".join(f"; {m} was skipped: it {why}" for m, why in sorted(SKIPPED.items()))
+    raise UnknownBlockType(name, close[0] if close else None, skipped)

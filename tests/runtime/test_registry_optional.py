@@ -1,0 +1,49 @@
+"""A block module whose optional package is missing is skipped, not fatal (plain install)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from ultrafine.runtime.registry import UnknownBlockType
+
+# numba is the [fast] extra: `pip install -e .` alone does not have it
+WITHOUT_NUMBA = """
+import sys
+sys.modules["numba"] = None  # import numba now fails as if it were not installed
+from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.registry import SKIPPED, resolve
+graph = load_graph("graphs/sim-closed-loop.yaml")
+assert "camera" in graph.blocks
+assert SKIPPED == {
+    "ultrafine.blocks.io.evt3_numba": "needs 'numba', which is not installed"
+}, SKIPPED
+try:
+    resolve("NoSuchBlock")
+except LookupError as exc:
+    print(exc)
+"""
+
+
+def test_graphs_load_without_an_optional_package():
+    done = subprocess.run(
+        [sys.executable, "-c", WITHOUT_NUMBA],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=Path(__file__).resolve().parents[2],
+    )
+    assert done.returncode == 0, done.stderr
+    assert "evt3_numba was skipped: it needs 'numba'" in done.stdout
+
+
+def test_unknown_type_is_still_an_error():
+    try:
+        from ultrafine.runtime.registry import resolve
+
+        resolve("EventCameraSimm")
+    except UnknownBlockType as exc:
+        assert exc.suggestion == "EventCameraSim"
+    else:
+        raise AssertionError("an unknown block type resolved")
