@@ -83,7 +83,11 @@ _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _sequen
 
 def load(text: str) -> tuple[Any, list[tuple[str, int]]]:
     """Parse YAML text safely; return (document, [(duplicate key, line), ...])."""
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)  # its reader refuses control characters already
+    except yaml.reader.ReaderError as exc:  # found by tests/runtime/test_loader_fuzz.py
+        line = text.count("\n", 0, max(exc.position, 0)) + 1
+        raise YamlError(f"bad YAML: character #x{exc.character:04x} is not allowed", line) from None
     loader.duplicate_keys = []
     try:
         doc = loader.get_single_data()

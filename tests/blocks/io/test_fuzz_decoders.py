@@ -3,6 +3,7 @@ another exception or a hang. Derandomized with a small budget, so CI runs are th
 
 from __future__ import annotations
 
+import os
 import tempfile
 from pathlib import Path
 
@@ -17,9 +18,9 @@ from ultrafine.blocks.io.writers import write_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
 
 FIXTURES = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "events"
-FUZZ = settings(
-    max_examples=100,
-    derandomize=True,
+FUZZ = settings(  # tools/fuzz.py sets ULTRAFINE_FUZZ_EXAMPLES for longer, seeded runs
+    max_examples=int(os.environ.get("ULTRAFINE_FUZZ_EXAMPLES", "100")),
+    derandomize="ULTRAFINE_FUZZ_EXAMPLES" not in os.environ,
     deadline=None,
     database=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
