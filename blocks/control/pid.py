@@ -8,7 +8,7 @@ import numpy as np
 
 from ultrafine.blocks.messages.harmonics import HarmonicModel
 from ultrafine.blocks.messages.perception import FilterState
-from ultrafine.blocks.messages.stage import StageCommand, StageState
+from ultrafine.blocks.messages.stage import StageCommand, StageState, StepGain
 from ultrafine.blocks.messages.stage_history import position_seen
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param
@@ -39,6 +39,11 @@ class PointingPid(Block):
     harmonics = Input(
         HarmonicModel,
         doc="periodic image motion to cancel by feed-forward (reaction-wheel harmonics)",
+        required=False,
+    )
+    step_gain = Input(
+        StepGain,
+        doc="a stepping stage's step gain (fault row 6): corrections are divided by it",
         required=False,
     )
     command = Output(StageCommand, doc="absolute stage targets")
@@ -148,7 +153,8 @@ class PointingPid(Block):
             self.d_filtered += a * (-(y - self.last_y) / dt - self.d_filtered)
         u = self.kp * e + self.ki_hz * self.integral + self.kd_s * self.d_filtered
         base = position_seen(self.stage.history, t_us, self.stage_window_ms, self.target)
-        wanted = base - u * self.pitch_um
+        g = self.step_gain.latest
+        wanted = base - u * self.pitch_um / (1.0 if g is None else np.array([g.gain_x, g.gain_y]))
         limited = self._limit(wanted, dt)
         if np.allclose(limited, wanted):
             # anti-windup: integrate only while not limited; and not across a silence

@@ -59,3 +59,18 @@ class CommandOrder:
             return False
         self.last_t_us, self.last_seq = cmd.t_us, cmd.seq
         return True
+
+
+@message
+class StepGain(Message):
+    """A stepping stage's step gain per axis, as estimated from the image (true motion
+    over reported motion: 1 for a true stage, 0.8 when its steps are 20 % short or one in
+    five is missed), within the estimator's bounds. ``out_of_bounds``: the raw estimate
+    left them (the stage needs an operator), ``detected``: it is off 1 by more than the
+    estimator's tolerance."""
+
+    gain_x: float = 1.0
+    gain_y: float = 1.0
+    detected: bool = False
+    out_of_bounds: bool = False
+    samples: int = 0

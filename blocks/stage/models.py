@@ -30,14 +30,22 @@ class StepperParams:
     max_step_hz: float = 2000.0  # steps per second per axis
     travel_um: float = 500.0  # +- travel: an inertia drive with 1 mm of stroke
     missed_step_prob: float = 0.002
+    step_gain: float = 1.0  # true step / nominal step: a drifted step size (fault row 6)
+    encoder: bool = True  # False: steps are counted, not measured (an open-loop stepper)
 
 
 class StepperStage:
-    """Quantised steps towards the target, limited in rate, uneven, sometimes missed."""
+    """Quantised steps towards the target, limited in rate, uneven, sometimes missed.
+
+    With an encoder the steps go on until the measured position reaches the target.
+    Without one the controller counts nominal steps: ``counted`` reaches the target,
+    while the true ``pos`` is off by every missed step and by ``step_gain``; the stage
+    can only report ``counted`` (``reported``)."""
 
     def __init__(self, p: StepperParams, rng: np.random.Generator) -> None:
         self.p, self.rng = p, rng
         self.pos = np.zeros(2)
+        self.counted = np.zeros(2)  # nominal steps taken, as a position (um)
         self.target = np.zeros(2)
         self._credit = np.zeros(2)  # fractional steps the rate limit allows
         self.status = 0
@@ -53,19 +61,27 @@ class StepperStage:
         step_down = p.step_nm * 1e-3 * 2 / (1 + p.up_down_ratio)
         self._credit = np.minimum(self._credit + p.max_step_hz * dt_s, p.max_step_hz * dt_s + 1)
         moving = False
+        feedback = self.pos if p.encoder else self.counted
         for axis in range(2):
-            err = self.target[axis] - self.pos[axis]
+            err = self.target[axis] - feedback[axis]
             size = step_up if err > 0 else step_down
             n = min(int(abs(err) / size + 0.5), int(self._credit[axis]))
             if n <= 0:
                 continue
             self._credit[axis] -= n
-            sizes = size * (1 + p.step_sigma * self.rng.standard_normal(n))
+            sizes = size * p.step_gain * (1 + p.step_sigma * self.rng.standard_normal(n))
             sizes[self.rng.random(n) < p.missed_step_prob] = 0.0
             self.pos[axis] += math.copysign(float(sizes.sum()), err)
+            self.counted[axis] += math.copysign(n * size, err)
             moving = True
         self.pos = np.clip(self.pos, -p.travel_um, p.travel_um)
-        self.status = _status(self.pos, p.travel_um, moving)
+        self.counted = np.clip(self.counted, -p.travel_um, p.travel_um)
+        self.status = _status(self.reported, p.travel_um, moving)
+
+    @property
+    def reported(self) -> np.ndarray:
+        """What the stage can say of its position: measured, or counted without an encoder."""
+        return self.pos if self.p.encoder else self.counted
 
 
 @dataclasses.dataclass
@@ -116,6 +132,11 @@ class FlexureStage:
         self.pos = np.clip(self.pos, -p.travel_um, p.travel_um)
         moving = bool(np.any(np.abs(self.vel) > 1.0))  # um/s
         self.status = _status(self.pos, p.travel_um, moving)
+
+    @property
+    def reported(self) -> np.ndarray:
+        """A flexure stage measures its position (capacitive sensors)."""
+        return self.pos
 
 
 def _status(pos: np.ndarray, travel: float, moving: bool) -> int:

@@ -33,7 +33,11 @@ class SimulatedStage(Block):
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
-    state = Output(StageState, doc="actual position and status")
+    state = Output(StageState, doc="reported position (measured, or counted) and status")
+    truth = Output(
+        StageState,
+        doc="the true position (the simulator's: for the camera when the stage has no encoder)",
+    )
     model = Param("stepper", doc="which physics", choices=("stepper", "flexure"))
     rate_hz = Param(1000.0, doc="model update and publication rate", unit="Hz", gt=0)
     latency_ms = Param(1.0, doc="from command to the start of motion", unit="ms", min=0)
@@ -46,6 +50,12 @@ class SimulatedStage(Block):
     step_nm = Param(50.0, doc="stepper: nominal step", unit="nm", gt=0)
     max_step_hz = Param(2000.0, doc="stepper: steps per second per axis", unit="Hz", gt=0)
     missed_step_prob = Param(0.002, doc="stepper: chance that a step does nothing", min=0, max=1)
+    step_gain = Param(
+        1.0, doc="stepper: true step over nominal (step-size drift, fault row 6)", min=0.1, max=2
+    )
+    encoder = Param(
+        True, doc="stepper: measures its position (False: counts steps and reports the count)"
+    )
     natural_hz = Param(400.0, doc="flexure: mechanical resonance", unit="Hz", gt=0)
     hysteresis_um = Param(0.02, doc="flexure: half-width of the hysteresis band", unit="um", min=0)
     limit_hold_ms = Param(500.0, doc="hold an axis this long at its travel limit", unit="ms", gt=0)
@@ -58,6 +68,8 @@ class SimulatedStage(Block):
                     max_step_hz=self.max_step_hz,
                     travel_um=self.travel_um,
                     missed_step_prob=self.missed_step_prob,
+                    step_gain=self.step_gain,
+                    encoder=self.encoder,
                 ),
                 self.rng,
             )
@@ -103,11 +115,14 @@ class SimulatedStage(Block):
             target = [x + vx * age_s, y + vy * age_s]
             for axis in (0, 1):  # a held axis is not pushed beyond its limit any more
                 if self.held[axis] and abs(target[axis]) >= self.travel_um:
-                    target[axis] = float(self.stage.pos[axis])
+                    target[axis] = float(self.stage.reported[axis])
             self.stage.set_target(*target)
         status = self._watch_limits(t_us, self.stage.status)
-        x, y = self.stage.pos
+        x, y = self.stage.reported
         self.state.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
+        if self.truth.connected:
+            x, y = self.stage.pos
+            self.truth.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
 
     def _watch_limits(self, t_us: int, status: int) -> int:
         for axis, bit in enumerate((STATUS_LIMIT_X, STATUS_LIMIT_Y)):
