@@ -21,12 +21,12 @@ def runtime_view(engine: Any) -> dict[str, Any]:
     ``lost`` and latency ``p50_ms``/``p99_ms``/``max_ms`` (empty in one process)."""
     blocks = {}
     for name, hist in engine.stats.items():
-        s = hist.summary()
+        p99_ns = hist.quantile_ns(0.99)  # brings the counts up to date, too
         blocks[name] = {
-            "calls": int(s["calls"]),
-            "busy_s": s["busy_s"],
-            "p99_ms": s["p99_ms"],
-            "max_ms": s["max_ms"],
+            "calls": int(hist.calls),
+            "busy_s": hist.total_ns / 1e9,
+            "p99_ms": p99_ns / 1e6,
+            "max_ms": hist.max_ns / 1e6,
             "cycle_slips": int(engine.slips.get(name, 0)),
             "blocked": int(engine.blocked.get(name, 0)),
         }

@@ -43,4 +43,8 @@ def thin(items: Sequence[Any], max_points: int) -> Sequence[Any]:
 
 def rounded(values: Any, digits: int = 3) -> list[float | None]:
     """A JSON-able list: floats rounded, NaN and inf as None."""
-    return [round(float(v), digits) if math.isfinite(v) else None for v in values]
+    a = np.round(np.asarray(values, dtype=float), digits)
+    finite = np.isfinite(a)
+    if finite.all():
+        return a.tolist()
+    return [v if ok else None for v, ok in zip(a.tolist(), finite.tolist(), strict=True)]

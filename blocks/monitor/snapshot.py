@@ -171,21 +171,22 @@ def build_snapshot(
         "mode": mode,
         "t_s": inp.now_us / 1e6,
         "window_s": cfg.window_s,
-        "frame": _frame(inp),
+        "frame": _frame(inp),  # the series are made JSON-clean by ``rounded``
         "error": _error(inp, cfg),
         "stage": _stage(inp, cfg),
-        "health": _health(inp),
-        "blocks": _blocks(runtime, inp.runtime_before),
+        "health": _finite(_health(inp)),
+        "blocks": _finite(_blocks(runtime, inp.runtime_before)),
         "clock": None if runtime is None else runtime["clock"],
-        "links": None if runtime is None else (runtime["links"] or "n/a"),
+        "links": None if runtime is None else (_finite(runtime["links"]) or "n/a"),
         "banner": banner(inp.now_us, inp.estimate, state, last, stale_ms=cfg.stale_ms),
     }
+    snap["error"]["ellipse"] = _finite(snap["error"]["ellipse"])
     snap.update(extra)
-    return _finite(snap)
+    return snap
 
 
 def _finite(value: Any) -> Any:
-    """NaN and inf become None (JSON has neither), recursively."""
+    """NaN and inf become None (JSON has neither), recursively (small dicts only)."""
     if isinstance(value, float):
         return value if math.isfinite(value) else None
     if isinstance(value, dict):
