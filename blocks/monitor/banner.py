@@ -28,8 +28,10 @@ STATUS_FLAGS = {
 
 
 def status_flags(status: int) -> list[str]:
-    """The names of the stage status bits that are set."""
-    return [name for bit, name in STATUS_FLAGS.items() if status & bit]
+    """The names of the stage status bits that are set (a bit without a name: its value)."""
+    names = [name for bit, name in STATUS_FLAGS.items() if status & bit]
+    others = status & ~sum(STATUS_FLAGS)
+    return names + [f"0x{1 << b:x}" for b in range(others.bit_length()) if others >> b & 1]
 
 
 def banner(

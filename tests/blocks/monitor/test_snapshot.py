@@ -199,3 +199,4 @@ def test_banner_rules():
     old = FilterState(t_end_us=0, valid=True)
     assert texts(ok_est, old, ok_stage, stale_ms=500) == ["no estimate for 1000 ms"]
     assert status_flags(STATUS_FAULT | 1) == ["moving", "fault"]
+    assert status_flags(STATUS_HOLD | 64) == ["hold", "0x40"]  # a bit the monitor cannot name
