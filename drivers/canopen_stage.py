@@ -14,7 +14,9 @@ it is re-configured, its actual position re-read and held, then re-enabled: no j
 A drive fault (an EMCY message or FAULT in the statusword) stops the RPDOs, then at most
 ``max_fault_resets`` resets are tried ``fault_reset_wait_ms`` apart, each followed by the
 same re-enable at the actual position; after the last one fails the driver latches until
-``acknowledge_fault()`` (drive_faults.FaultSupervisor).
+``acknowledge_fault()`` (drive_faults.FaultSupervisor). A drive that rebooted (its boot-up
+message) has lost its position: it is re-enabled where it stands and held, and every
+command is refused until ``rereference()`` says the position is known again.
 The bus, the object dictionary and the timing are in docs/stage-can.md.
 """
 
@@ -24,6 +26,7 @@ import dataclasses
 import threading
 import time
 
+import can
 import canopen
 import numpy as np
 
@@ -56,6 +59,8 @@ class StageBusConfig:
     enable_timeout_s: float = 2.0
     max_fault_resets: int = 3  # then latched until acknowledge_fault()
     fault_reset_wait_ms: float = 100.0  # after a fault, and between resets
+    max_reenable_tries: int = 10  # failed re-enables in a row before latching (row 7)
+    reenable_wait_ms: float = 200.0  # between re-enable tries
 
 
 @dataclasses.dataclass
@@ -70,6 +75,7 @@ class StageSnapshot:
     at_limit: tuple[bool, bool]
     fault: bool = False  # a drive fault is being handled (nothing is sent)
     fault_latched: bool = False  # resets used up: waiting for acknowledge_fault()
+    referenced: bool = True  # False after a drive reboot until rereference()
 
 
 class CanopenStage:
@@ -92,6 +98,12 @@ class CanopenStage:
         self._status = [0, 0]
         self._drive_seen_s = 0.0
         self._booted = False  # a boot-up message: the drive lost its configuration
+        self.referenced = True  # the position is known (False from a reboot to rereference)
+        self.unreferenced_commands = 0  # commands refused while the position was unknown
+        self.reenable_failures = 0  # in a row; at max_reenable_tries: latched
+        self.reenable_latched = False
+        self.bus_errors = 0  # sends the interface refused (bus-off, a failed adapter)
+        self._retry_s = 0.0
         self.online = False
         self.quick_stops = 0
         self.reconnects = 0
@@ -139,9 +151,26 @@ class CanopenStage:
         self._thread.start()
 
     def command(self, x_um: float, y_um: float) -> bool:
-        """An absolute target (um); False when rejected as NaN/inf (counted)."""
+        """An absolute target (um); False when rejected as NaN/inf, or while the position
+        is unknown after a drive reboot (both counted)."""
         with self._lock:
+            if not self.referenced:
+                self.unreferenced_commands += 1
+                return False
             return self.guard.accept(x_um, y_um, time.monotonic())
+
+    def rereference(self) -> bool:
+        """After a drive reboot: the position is established again (fault row 9), here as
+        homing on the current position (CiA 402 method 37): the operator or the GNC has
+        found where the stage is (by the star image, or a homing run) and commands are
+        taken again, from where it stands. False when the drive is not enabled yet."""
+        with self._lock:
+            if self.referenced or not self.online:
+                return False
+            self.guard.reset(self._actual_um.copy(), time.monotonic())
+            self.referenced = True
+        self._warn("stage re-referenced at its current position: commands taken again")
+        return True
 
     def snapshot(self) -> StageSnapshot:
         with self._lock:
@@ -156,7 +185,8 @@ class CanopenStage:
                 self.guard.holding,
                 tuple(bool(abs(v) >= self.cfg.travel_um - 1e-6) for v in sp),
                 self.faults.active,
-                self.faults.latched,
+                self.faults.latched or self.reenable_latched,
+                self.referenced,
             )
 
     def acknowledge_fault(self) -> bool:
@@ -164,6 +194,8 @@ class CanopenStage:
         budget of ``max_fault_resets``). False when no fault was latched."""
         with self._lock:
             ok = self.faults.acknowledge(time.monotonic())
+            if self.reenable_latched:  # the re-enable tries start again
+                self.reenable_latched, self.reenable_failures, ok = False, 0, True
         if ok:
             self._warn("drive fault acknowledged by the operator: resetting")
         return ok
@@ -181,8 +213,11 @@ class CanopenStage:
             self.node.nmt.state = "PRE-OPERATIONAL"
         except Exception:  # closing a bus that already failed must not raise
             pass
-        self._heartbeat.stop()
-        self.network.disconnect()
+        try:  # a bus that failed (bus-off, a removed adapter) still closes
+            self._heartbeat.stop()
+            self.network.disconnect()
+        except can.CanError:
+            pass
         self.network = None
 
     # ---- bring-up -----------------------------------------------------------------------
@@ -207,45 +242,72 @@ class CanopenStage:
     # ---- cycle --------------------------------------------------------------------------
     def _run(self) -> None:
         period_s = self.cfg.cycle_ms / 1000.0
-        lost_s = self.cfg.heartbeat_lost_ms / 1000.0
-        retry_s = 0.0
         while not self._stop.wait(period_s):
             now = time.monotonic()
-            fresh = now - self._drive_seen_s <= lost_s
-            if self._fault_seen is not None and fresh and not self._booted:
-                self._enter_fault(now)
-            if self.faults.active:
-                if fresh and self.faults.due(now):
-                    self._try_fault_reset(now)
-                continue  # faulted or latched: no RPDO, no new target
-            if self.online and (not fresh or self._booted):
+            try:
+                self._cycle(now)
+            except can.CanError as exc:  # bus-off or a failed interface: hold, retry later
+                self.bus_errors += 1
+                if self.online or self.bus_errors == 1:
+                    self._warn(f"CAN bus error: {exc}: holding, re-enable when it answers")
                 self.online = False
-                self.quick_stops += 1
+                self._retry_s = now + self.cfg.reenable_wait_ms / 1000.0
+
+    def _cycle(self, now: float) -> None:
+        fresh = now - self._drive_seen_s <= self.cfg.heartbeat_lost_ms / 1000.0
+        if self._fault_seen is not None and fresh and not self._booted:
+            self._enter_fault(now)
+        if self.faults.active:
+            if fresh and self.faults.due(now):
+                self._try_fault_reset(now)
+            return  # faulted or latched: no RPDO, no new target
+        if self.online and (not fresh or self._booted):
+            self.online = False
+            self.quick_stops += 1
+            self._warn(
+                "drive heartbeat lost: quick stop"
+                if not fresh
+                else "drive rebooted: quick stop until re-enabled"
+            )
+            with self._lock:
+                held = [c.um_to_nm(v) for v in self.guard.setpoint_um]
+            self._send(c.CW_QUICK_STOP, held)
+        elif self.online:
+            with self._lock:
+                setpoint = self.guard.step(now)
+            self._send(c.CW_ENABLE_OPERATION, [c.um_to_nm(v) for v in setpoint])
+        elif fresh and now >= self._retry_s and not self.reenable_latched:
+            self._try_reenable(now)
+
+    def _try_reenable(self, now: float) -> None:
+        """The drive is back: bring it up where it stands. Failures (SDO timeouts, a drive
+        not ready) are retried ``reenable_wait_ms`` apart, at most ``max_reenable_tries``
+        in a row; then latched until ``acknowledge_fault()``."""
+        try:
+            self._bring_up()
+        except drive_setup.DriveFault:  # back, but faulted: the capped resets
+            self._fault_seen = -1
+            return
+        except Exception as exc:
+            self.reenable_failures += 1
+            if self.reenable_failures >= self.cfg.max_reenable_tries:
+                self.reenable_latched = True
                 self._warn(
-                    "drive heartbeat lost: quick stop"
-                    if not fresh
-                    else "drive rebooted: quick stop until re-enabled"
+                    f"re-enable failed {self.reenable_failures} times in a row "
+                    f"({type(exc).__name__}: {exc}): latched, waiting for the operator "
+                    "(acknowledge_fault)"
                 )
-                with self._lock:
-                    held = [c.um_to_nm(v) for v in self.guard.setpoint_um]
-                self._send(c.CW_QUICK_STOP, held)
-            elif self.online:
-                with self._lock:
-                    setpoint = self.guard.step(now)
-                self._send(c.CW_ENABLE_OPERATION, [c.um_to_nm(v) for v in setpoint])
-            elif fresh and now >= retry_s:
-                try:
-                    self._bring_up()
-                except drive_setup.DriveFault:  # back, but faulted: the capped resets
-                    self._fault_seen = -1
-                    continue
-                except Exception as exc:  # the drive is back but not ready: try again
-                    self._warn(f"re-enable failed: {type(exc).__name__}: {exc}")
-                    retry_s = now + 0.2
-                    continue
-                self.online = True
-                self.reconnects += 1
-                self._warn("drive back: position re-read, re-enabled at the actual position")
+            else:
+                self._warn(f"re-enable failed: {type(exc).__name__}: {exc}")
+                self._retry_s = now + self.cfg.reenable_wait_ms / 1000.0
+            return
+        self.online = True
+        self.reconnects += 1
+        self.reenable_failures = 0
+        if not self.referenced:
+            self._warn("drive back after a reboot: enabled, held until rereference()")
+        else:
+            self._warn("drive back: position re-read, re-enabled at the actual position")
 
     def _enter_fault(self, now: float) -> None:
         code, self._fault_seen = self._fault_seen, None
@@ -295,6 +357,8 @@ class CanopenStage:
     def _on_heartbeat(self, state: int) -> None:
         if state == 0:  # boot-up: configuration and position are gone
             self._booted = True
+            with self._lock:
+                self.referenced = False
         self._drive_seen_s = time.monotonic()
 
     def _on_emcy(self, entry) -> None:

@@ -3,8 +3,8 @@
 The drive is a ``canopen.LocalNode`` built from the shipped EDS; it answers SDO and NMT,
 produces its heartbeat (0x1017), consumes the master's (0x1016), receives RPDOs and sends
 TPDOs as the master mapped them by SDO, and moves a ``blocks.stage.models`` stage in its
-own thread. Tests tell it to stop heartbeating, drop off the bus, rejoin, reboot, or
-fault (the FAULT state and an EMCY message).
+own thread. Tests tell it to stop heartbeating, drop off the bus, rejoin, reboot, stop
+answering SDO, or fault (the FAULT state and an EMCY message).
 """
 
 from __future__ import annotations
@@ -54,6 +54,7 @@ class SimDrive:
         self._thread: threading.Thread | None = None
         self.network: canopen.Network | None = None
         self.master_quick_stops = 0  # fault reactions to a lost master heartbeat
+        self._sdo_muted = False
         self._power_up(np.zeros(2))
 
     # ---- life cycle ---------------------------------------------------------------------
@@ -86,6 +87,18 @@ class SimDrive:
         """Come back after ``drop_off_bus`` with the same state and position."""
         with self._lock:
             self._join_bus()
+
+    def mute_sdo(self, mute: bool = True) -> None:
+        """Stop (True) or resume answering SDO requests while heartbeating: every SDO
+        transfer of the master times out (a drive whose firmware is hung, row 7)."""
+        with self._lock:
+            if self.network is None or mute == self._sdo_muted:
+                return
+            self._sdo_muted = mute
+            if mute:
+                self.network.unsubscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+            else:
+                self.network.subscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
 
     def reboot(self, position_um: tuple[float, float] | None = None) -> None:
         """Power-cycle: factory object dictionary, SWITCH ON DISABLED, boot-up message, and

@@ -9,6 +9,7 @@ process, so a graph runs the whole CAN path without hardware.
 from __future__ import annotations
 
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
+from ultrafine.blocks.stage.limit_hold import LimitHold
 from ultrafine.blocks.stage.models import (
     STATUS_FAULT,
     STATUS_HOLD,
@@ -30,7 +31,10 @@ class CanStage(Block):
     Commands older than the last one taken are dropped (``CommandOrder``). A drive fault
     is reset at most ``max_fault_resets`` times, then latched until the operator calls
     ``acknowledge_fault()``; metrics ``<name>_drive_faults``, ``_fault_resets`` and
-    ``_fault_latched`` follow it.
+    ``_fault_latched`` follow it. After a drive reboot the position is unknown: FAULT and
+    HOLD, commands refused, ``<name>_unreferenced`` 1, until ``rereference()`` (row 9).
+    An axis at its travel limit for ``limit_hold_ms`` is held there with a re-centre
+    request, as in SimulatedStage (``LimitHold``, row 4).
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -51,6 +55,7 @@ class CanStage(Block):
     )
     max_fault_resets = Param(3, doc="drive fault resets before latching", min=0, max=10)
     simulate_drive = Param(False, doc="start a simulated drive on the same bus (CI)")
+    limit_hold_ms = Param(500.0, doc="hold an axis this long at its travel limit", unit="ms", gt=0)
 
     @classmethod
     def check_params(cls, values: dict) -> None:
@@ -62,6 +67,8 @@ class CanStage(Block):
     def start(self) -> None:
         self.order = CommandOrder()
         self._fault_report = (0, 0, False)
+        self.limits = LimitHold(self.name, self.limit_hold_ms, self.warn, self.metric)
+        self._referenced = True
         self._sim = None
         if self.simulate_drive:
             self._sim = SimDrive(
@@ -98,7 +105,10 @@ class CanStage(Block):
         if not self.order.take(cmd):
             self.metric("stage_commands_out_of_order", self.order.dropped)
             return
-        if not self.driver.command(cmd.x_um, cmd.y_um):
+        s = self.driver.snapshot()  # a held axis is pushed beyond its limit no further
+        here = [s.setpoint_x_um, s.setpoint_y_um]
+        x, y = self.limits.limit([cmd.x_um, cmd.y_um], self.travel_um, here)
+        if not self.driver.command(x, y) and self.driver.referenced:
             self.metric("stage_rejected_nonfinite", self.driver.guard.rejected_nonfinite)
 
     @every("rate_hz")
@@ -110,8 +120,14 @@ class CanStage(Block):
         status |= STATUS_LIMIT_X if s.at_limit[0] else 0
         status |= STATUS_LIMIT_Y if s.at_limit[1] else 0
         status |= STATUS_HOLD if s.holding else 0
-        if not s.online or s.states != ("OPERATION ENABLED",) * 2:
-            status |= STATUS_FAULT
+        if not s.online or s.states != ("OPERATION ENABLED",) * 2 or not s.referenced:
+            status |= STATUS_FAULT  # not referenced: position unknown after a reboot
+        if not s.referenced:
+            status |= STATUS_HOLD
+        status = self.limits.watch(t_us, status)
+        if s.referenced != self._referenced:
+            self._referenced = s.referenced
+            self.metric(f"{self.name}_unreferenced", float(not s.referenced))
         self.state.publish(StageState(t_us=t_us, x_um=s.x_um, y_um=s.y_um, status=status))
         f = self.driver.faults
         report = (f.faults, f.resets, f.latched)
@@ -124,6 +140,10 @@ class CanStage(Block):
     def acknowledge_fault(self) -> bool:
         """The operator's go-ahead after a latched drive fault (see the driver's)."""
         return self.driver.acknowledge_fault()
+
+    def rereference(self) -> bool:
+        """After a drive reboot: the position is known again (see the driver's)."""
+        return self.driver.rereference()
 
     def stop(self) -> None:
         self.driver.close()

@@ -18,6 +18,7 @@ STATUS_LIMIT_X = 2
 STATUS_LIMIT_Y = 4
 STATUS_FAULT = 8
 STATUS_HOLD = 16
+STATUS_RECENTRE = 32  # held at a travel limit: asks for an attitude offload (row 4)
 
 
 @dataclasses.dataclass

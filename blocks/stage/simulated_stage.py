@@ -6,10 +6,8 @@ import math
 from collections import deque
 
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
+from ultrafine.blocks.stage.limit_hold import LimitHold
 from ultrafine.blocks.stage.models import (
-    STATUS_HOLD,
-    STATUS_LIMIT_X,
-    STATUS_LIMIT_Y,
     FlexureParams,
     FlexureStage,
     StepperParams,
@@ -27,9 +25,9 @@ class SimulatedStage(Block):
     published at ``rate_hz`` (the simulator reads it, so the image moves when the stage
     does). Non-finite targets are ignored, and so are commands older than the last one
     taken (a reordered link: ``CommandOrder``). An axis that sits at its travel limit for
-    ``limit_hold_ms`` is held there (fault matrix row 4): targets beyond the limit are no
-    longer pushed, HOLD is set in the status, a warning names the axis and
-    ``<name>_limit_holds`` counts it; a target back inside the travel releases it.
+    ``limit_hold_ms`` is held there (fault matrix row 4, ``LimitHold``): targets beyond the
+    limit are no longer pushed, HOLD and RECENTRE are set in the status, a warning names
+    the axis and ``<name>_limit_holds`` counts it; a target back inside releases it.
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -86,9 +84,7 @@ class SimulatedStage(Block):
         self._ramp: tuple[int, float, float, float, float] | None = None
         self._last_us = 0
         self.order = CommandOrder()
-        self._at_limit_since: list[int | None] = [None, None]
-        self.held = [False, False]  # per axis: at its limit too long, not pushed on
-        self.limit_holds = 0
+        self.limits = LimitHold(self.name, self.limit_hold_ms, self.warn, self.metric)
 
     @on(command)
     def take(self, cmd: StageCommand) -> None:
@@ -113,34 +109,22 @@ class SimulatedStage(Block):
             due, x, y, vx, vy = self._ramp
             age_s = (t_us - due) / 1e6
             target = [x + vx * age_s, y + vy * age_s]
-            for axis in (0, 1):  # a held axis is not pushed beyond its limit any more
-                if self.held[axis] and abs(target[axis]) >= self.travel_um:
-                    target[axis] = float(self.stage.reported[axis])
-            self.stage.set_target(*target)
-        status = self._watch_limits(t_us, self.stage.status)
+            here = [float(v) for v in self.stage.reported]  # a held axis is pushed no further
+            self.stage.set_target(*self.limits.limit(target, self.travel_um, here))
+        status = self.limits.watch(t_us, self.stage.status)
         x, y = self.stage.reported
         self.state.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
         if self.truth.connected:
             x, y = self.stage.pos
             self.truth.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
 
-    def _watch_limits(self, t_us: int, status: int) -> int:
-        for axis, bit in enumerate((STATUS_LIMIT_X, STATUS_LIMIT_Y)):
-            if not status & bit:
-                self._at_limit_since[axis], self.held[axis] = None, False
-                continue
-            since = self._at_limit_since[axis]
-            if since is None:
-                self._at_limit_since[axis] = since = t_us
-            if not self.held[axis] and t_us - since >= self.limit_hold_ms * 1000:
-                self.held[axis] = True
-                self.limit_holds += 1
-                self.metric(f"{self.name}_limit_holds", self.limit_holds)
-                self.warn(
-                    f"{self.name}: axis {'xy'[axis]} at its travel limit for "
-                    f"{(t_us - since) / 1000:.0f} ms: held there, not pushed on"
-                )
-        return status | (STATUS_HOLD if any(self.held) else 0)
+    @property
+    def held(self) -> list[bool]:
+        return self.limits.held
+
+    @property
+    def limit_holds(self) -> int:
+        return self.limits.holds
 
     def stop(self) -> None:
         if self.order.dropped:  # only then: a clean run's metrics stay as they were

@@ -118,17 +118,27 @@ def test_reconnect_rereads_the_position_and_enables_without_a_jump(rig):
     assert abs(drive.position_um[0] - 6.0) < 0.3
 
 
-def test_reboot_position_unknown_is_held_where_it_is(rig):
+def test_reboot_position_unknown_is_held_until_re_referenced(rig):
+    """Fault row 9: after a reboot (NMT boot-up) the drive is re-enabled where it stands,
+    no jump back, and no command moves it until rereference(); then it follows again."""
     drive, drv = rig
     keep_commanding(drv, 5.0, 5.0, 0.1)
+    assert drv.referenced and drv.rereference() is False  # nothing to do
+    t0 = time.monotonic()
     drive.reboot(position_um=(-7.0, 3.0))
     wait_for(lambda: drv.reconnects == 1 and drv.online, timeout_s=2.0, what="re-enable")
-    time.sleep(0.1)
-    assert drive.states == OE
+    back_s = time.monotonic() - t0
+    assert not drv.referenced and not drv.snapshot().referenced
+    keep_commanding(drv, 5.0, 5.0, 0.2)  # upstream goes on: refused, counted, nothing moves
+    assert drive.states == OE and drv.unreferenced_commands >= 10
     x, y = drive.position_um
     assert abs(x + 7.0) < 0.05 and abs(y - 3.0) < 0.05  # no jump back to the old 5, 5
     snap = drv.snapshot()
     assert abs(snap.setpoint_x_um + 7.0) < 1e-6 and abs(snap.setpoint_y_um - 3.0) < 1e-6
+    assert drv.rereference() is True and drv.referenced
+    keep_commanding(drv, 0.0, 0.0, 0.15)  # 7 um at 200 um/s: 35 ms
+    assert max(abs(v) for v in drive.position_um) < 0.3
+    assert back_s < 1.0  # enabled (and held) within a second of the boot-up
 
 
 def test_bus_that_cannot_be_opened_names_interface_and_channel():

@@ -10,6 +10,7 @@ from ultrafine.blocks.stage.models import (
     STATUS_LIMIT_X,
     STATUS_LIMIT_Y,
     STATUS_MOVING,
+    STATUS_RECENTRE,
 )
 from ultrafine.blocks.stage.simulated_stage import SimulatedStage
 from ultrafine.runtime.harness import BlockHarness
@@ -39,6 +40,9 @@ def test_an_axis_held_at_its_limit_is_held_and_reported_then_released():
     assert held_us - at_limit_us == 200_000  # exactly the deadline, in graph time
     assert not any(s.status & STATUS_LIMIT_Y for s in states)  # y is inside: not held
     assert h.block.held == [True, False] and h.metrics[f"{h.block.name}_limit_holds"] == 1
+    # the re-centre request (an attitude offload) comes with the hold, not before
+    assert first(states, lambda s: s.status & STATUS_RECENTRE) == held_us
+    assert h.metrics[f"{h.block.name}_recentre_requests"] == 1
     assert len(h.context.warnings) == 1 and "axis x at its travel limit" in h.context.warnings[0]
     assert states[-1].x_um == 5.0
     # pushing on does not re-trigger: one hold, one warning, however long it lasts
@@ -54,6 +58,7 @@ def test_an_axis_held_at_its_limit_is_held_and_reported_then_released():
     released_us = first(after, lambda s: not s.status & STATUS_HOLD)
     assert released_us - 600_000 <= 1_000  # the first tick that moves it inward (1 ms)
     assert abs(after[-1].x_um - 2.0) < 0.1 and h.block.held == [False, False]
+    assert not after[-1].status & STATUS_RECENTRE
 
 
 def test_a_short_touch_of_the_limit_is_not_a_hold():
@@ -63,5 +68,5 @@ def test_a_short_touch_of_the_limit_is_not_a_hold():
     h.feed("command", StageCommand(t_us=150_000, x_um=0.0, y_um=0.0, seq=2), at_us=150_000)
     h.run_timers(until_us=500_000)
     assert any(s.status & STATUS_LIMIT_X for s in h.outputs["state"])  # it did touch
-    assert not any(s.status & STATUS_HOLD for s in h.outputs["state"])
+    assert not any(s.status & (STATUS_HOLD | STATUS_RECENTRE) for s in h.outputs["state"])
     assert h.block.limit_holds == 0 and not h.context.warnings
