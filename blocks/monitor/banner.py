@@ -16,6 +16,7 @@ from ultrafine.blocks.stage.models import (
     STATUS_LIMIT_X,
     STATUS_LIMIT_Y,
     STATUS_MOVING,
+    STATUS_RECENTRE,
 )
 
 STATUS_FLAGS = {
@@ -24,6 +25,7 @@ STATUS_FLAGS = {
     STATUS_LIMIT_Y: "limit y",
     STATUS_FAULT: "fault",
     STATUS_HOLD: "hold",
+    STATUS_RECENTRE: "recentre",
 }
 
 
@@ -58,6 +60,8 @@ def banner(
             )
         elif stage.status & STATUS_HOLD:
             out.append({"level": "hold", "text": "stage HOLD: set-point held"})
+        if stage.status & STATUS_RECENTRE:
+            out.append({"level": "hold", "text": "stage asks for a re-centre (attitude offload)"})
         age_ms = (now_us - stage.t_us) / 1000
         if age_ms > stale_ms:
             out.append({"level": "fault", "text": f"no stage state for {age_ms:.0f} ms"})

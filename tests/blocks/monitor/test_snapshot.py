@@ -19,7 +19,12 @@ from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.monitor.banner import banner, status_flags
 from ultrafine.blocks.monitor.error_stats import ellipse_3sigma, thin
 from ultrafine.blocks.monitor.snapshot import MonitorInputs, ViewSettings, build_snapshot
-from ultrafine.blocks.stage.models import STATUS_FAULT, STATUS_HOLD, STATUS_LIMIT_X
+from ultrafine.blocks.stage.models import (
+    STATUS_FAULT,
+    STATUS_HOLD,
+    STATUS_LIMIT_X,
+    STATUS_RECENTRE,
+)
 
 IFOV = 4.219
 
@@ -199,4 +204,9 @@ def test_banner_rules():
     old = FilterState(t_end_us=0, valid=True)
     assert texts(ok_est, old, ok_stage, stale_ms=500) == ["no estimate for 1000 ms"]
     assert status_flags(STATUS_FAULT | 1) == ["moving", "fault"]
-    assert status_flags(STATUS_HOLD | 64) == ["hold", "0x40"]  # a bit the monitor cannot name
+    assert status_flags(STATUS_HOLD | 64) == ["hold", "0x40"]
+    recentre = StageState(t_us=990_000, status=STATUS_LIMIT_X | STATUS_HOLD | STATUS_RECENTRE)
+    assert texts(ok_est, ok_state, recentre) == [
+        "stage at its travel limit (x) and held there",
+        "stage asks for a re-centre (attitude offload)",
+    ]  # a bit the monitor cannot name
