@@ -26,6 +26,7 @@ def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
             default = spec.get("default")
         else:
             spec, default = {}, spec
+        _check_spec(ld, name, spec, node.line(name))
         value = default
         if name in overrides:
             value = coerce_var(ld, name, default, overrides[name], node.line(name))
@@ -49,6 +50,19 @@ def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
                 f"--set {name}: the graph has no var {name!r}{suggest(name, values)}",
             )
     return values
+
+
+def _check_spec(ld, name: str, spec: dict, line: int) -> None:
+    """Bounds are numbers and choices a list; a bad one is reported and dropped (found
+    by tests/runtime/test_loader_fuzz.py: a string bound crashed the comparison)."""
+    for bound in ("min", "max"):
+        b = spec.get(bound)
+        if bound in spec and (not isinstance(b, (int, float)) or isinstance(b, bool)):
+            ld.error(line, f"var {name!r}: {bound} must be a number, got {b!r}")
+            spec.pop(bound)
+    if "choices" in spec and not isinstance(spec["choices"], list):
+        ld.error(line, f"var {name!r}: choices must be a list, got {spec['choices']!r}")
+        spec.pop("choices")
 
 
 def coerce_var(ld, name: str, default: Any, value: Any, line: int) -> Any:

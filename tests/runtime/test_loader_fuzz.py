@@ -8,6 +8,7 @@ import os
 import time
 from pathlib import Path
 
+import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -168,3 +169,16 @@ def test_graph_shaped_documents(doc):
 
 def test_the_seeds_are_real_graphs():
     assert len(GRAPHS) >= 10
+
+
+def test_found_by_fuzzing_bad_var_specs_are_clear_errors(tmp_path):
+    """Two crashes the fuzzer found, kept as plain tests: a control character, and a
+    var whose bound is not a number (or whose choices are not a list)."""
+    for text, message in [
+        ("\x1fname: x\n", "character #x001f is not allowed"),
+        ("vars:\n  n: {default: 1.0, min: 'a doc'}\nblocks: []\n", "min must be a number"),
+        ("vars:\n  n: {default: 1, max: [2]}\nblocks: []\n", "max must be a number"),
+        ("vars:\n  n: {default: a, choices: 3}\nblocks: []\n", "choices must be a list"),
+    ]:
+        with pytest.raises(GraphError, match=message):
+            load_graph(Path("fuzz.yaml"), text=text)
