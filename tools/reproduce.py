@@ -1,7 +1,8 @@
 """``ultrafine reproduce``: one command runs the paper's experiments and ours, and reports them.
 
     ultrafine reproduce [--quick] [--jobs N] [--out DIR] [--seeds N] [--only KEY,...]
-                        [--cache DIR | --no-cache] [--publish FILE] [--timeout S]
+                        [--cache DIR | --no-cache] [--fresh KEY,...] [--publish FILE]
+                        [--timeout S] [--list]
 
 Runs the matrix of :mod:`~ultrafine.tools.reproduce_matrix` (open loop at 10 Hz with the
 Kalman filter and the 100 Hz high-frequency mode against the paper's noise levels; the
@@ -46,6 +47,7 @@ def parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--only", default="", help="comma-separated experiment keys to run")
     p.add_argument("--cache", type=Path, default=None, help="cache folder")
     p.add_argument("--no-cache", action="store_true", help="compute every run")
+    p.add_argument("--fresh", default="", help="experiment keys to compute again even where cached")
     p.add_argument("--publish", type=Path, default=None, help="also write the report here")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, help="seconds per run")
     p.add_argument("--list", action="store_true", help="list the experiments and exit")
@@ -53,6 +55,20 @@ def parse(argv: list[str]) -> argparse.Namespace:
     if args.jobs < 1 or (args.seeds is not None and args.seeds < 1) or args.timeout <= 0:
         p.error("--jobs and --seeds must be at least 1 and --timeout positive")
     return args
+
+
+def _keys(text: str, exps: list) -> set[str] | None:
+    """The experiment keys of a comma-separated list (None, after an error: unknown keys)."""
+    keys = {k.strip() for k in text.split(",") if k.strip()}
+    unknown = keys - {e.key for e in exps}
+    if unknown:
+        print(
+            f"ultrafine reproduce: unknown experiment(s) {', '.join(sorted(unknown))}; "
+            f"known: {', '.join(e.key for e in exps)}",
+            file=sys.stderr,
+        )
+        return None
+    return keys
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,16 +82,10 @@ def main(argv: list[str] | None = None) -> int:
         for e in exps:
             print(f"{e.key:20s} {len(e.points)} points x {e.seeds} seeds  {e.title}")
         return 0
-    if args.only:
-        wanted = {k.strip() for k in args.only.split(",") if k.strip()}
-        unknown = wanted - {e.key for e in exps}
-        if unknown:
-            print(
-                f"ultrafine reproduce: unknown experiment(s) {', '.join(sorted(unknown))}; "
-                f"known: {', '.join(e.key for e in exps)}",
-                file=sys.stderr,
-            )
-            return 2
+    wanted, fresh = _keys(args.only, exps), _keys(args.fresh, exps)
+    if wanted is None or fresh is None:
+        return 2
+    if wanted:
         exps = [e for e in exps if e.key in wanted]
     from ultrafine.runtime.results import host_info
 
@@ -95,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         cache=cache,
         machine=f"{host['hostname']} {host['cpu']}",
         timeout_s=args.timeout,
+        fresh=frozenset(fresh),
     )
     cells = Cells(results)
     meta = {

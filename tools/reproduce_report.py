@@ -22,6 +22,7 @@ from ultrafine.tools.reproduce_cells import (
     ratio,
 )
 from ultrafine.tools.reproduce_matrix import OPEN_NOISES, TABLE4_NOISES, TRAJECTORIES
+from ultrafine.tools.reproduce_summary import summary
 
 
 def _noise(n: float) -> str:
@@ -137,7 +138,7 @@ def _table4(cells: Cells, exp: str, title: str) -> list[str]:
     return lines + [""]
 
 
-def _table5(cells: Cells) -> list[str]:
+def _table5(cells: Cells, jobs: int) -> list[str]:
     c = cells.find("compute")
     if c is None or c.mean("system_median_ms") is None:
         return []
@@ -147,7 +148,13 @@ def _table5(cells: Cells) -> list[str]:
         "",
         f"The pipeline on {seq:g} s of the paper's benchmark sequence (circle, 1e-8, "
         "10 ms batches), each stage timed per batch on one CPU core; ours are medians. "
-        "Ratio is ours over the paper's desktop (i7-8700 + Titan X GPU).",
+        "Ratio is ours over the paper's desktop (i7-8700 + Titan X GPU)."
+        + (
+            f" Timed with --jobs {jobs}: other runs shared the machine meanwhile; "
+            "`ultrafine bench pipeline` times it alone."
+            if jobs > 1
+            else ""
+        ),
         "",
         "| system | per batch (ms) | rate (Hz) | star detection (ms) | median filter (ms) |",
         "| --- | ---: | ---: | ---: | ---: |",
@@ -206,7 +213,7 @@ def render(cells: Cells, meta: dict[str, Any], out_dir: Path, prefix: str = "") 
         "fig10": reproduce_figures.tracking_insets(cells, out_dir),
         "fig9": reproduce_figures.high_frequency(cells, out_dir),
     }
-    lines = _header(meta) + _open_loop(cells, prefix, figs)
+    lines = _header(meta) + summary(cells) + _open_loop(cells, prefix, figs)
     lines += [
         "## Closed loop (paper Table 4 and Fig. 12)",
         "",
@@ -226,7 +233,7 @@ def render(cells: Cells, meta: dict[str, Any], out_dir: Path, prefix: str = "") 
         lines += _table4(cells, exp, title)
         for name in reproduce_figures.closed_loop(cells, out_dir, exp):
             lines += [f"![Fig. 12 {exp}]({prefix}{name})", ""]
-    lines += _table5(cells)
+    lines += _table5(cells, int(meta.get("jobs", 1)))
     lines += _realistic(cells, prefix, reproduce_figures.realistic(cells, out_dir))
     lines += ["## Beyond the paper", ""]
     for sweep in reproduce_beyond.SWEEPS:

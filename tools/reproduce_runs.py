@@ -78,8 +78,10 @@ def run_all(
     machine: str,
     timeout_s: float | None,
     stream: TextIO | None = None,
+    fresh: frozenset[str] = frozenset(),
 ) -> list[dict[str, Any]]:
-    """Every task's result, in task order; each has ``cached`` (true: from the cache)."""
+    """Every task's result, in task order; each has ``cached`` (true: from the cache).
+    The experiments named in ``fresh`` are computed again even where cached."""
     from ultrafine.runtime.loader import GraphError
 
     stream = stream if stream is not None else sys.stderr
@@ -95,7 +97,7 @@ def run_all(
             results[i] = {**res, "cached": False}
             progress.finished(i, res)
             continue
-        hit = cache.get(keys[i])
+        hit = None if task["experiment"] in fresh else cache.get(keys[i])
         if hit is not None:
             results[i] = {**hit, "cached": True, "task_id": i}
             progress.finished(i, hit, cached=True)

@@ -101,6 +101,16 @@ def test_runs_in_parallel_then_from_the_cache_with_the_same_numbers(tmp_path):
     )
     assert [r["cached"] for r in again] == [True, True, False]
     assert again[0]["metrics"] == first[0]["metrics"]
+    redo = run_all(
+        tasks[:1],
+        jobs=1,
+        cache=Cache(tmp_path),
+        machine="m",
+        timeout_s=120,
+        stream=io.StringIO(),
+        fresh=frozenset({"open_10hz"}),
+    )
+    assert not redo[0]["cached"] and redo[0]["metrics"] == first[0]["metrics"]  # seeded
     cells = Cells(first)
     cell = cells.find("open_10hz", trajectory="circle", noise=1e-8)
     assert cell.runs == 2 and cell.ci("rmse_arcsec") is not None  # two seeds: an interval

@@ -1,0 +1,82 @@
+"""The summary at the top of the reproduce report: each claim of the paper, met or not.
+
+Counted over the cells the run has (a ``--quick`` run has fewer): the open-loop claims,
+the Table 4 cells beaten, the Table 5 rate and the realistic exposure against ASTERIA.
+"""
+
+from __future__ import annotations
+
+from ultrafine.tools.reproduce_cells import (
+    ASTERIA_RMS_ARCSEC,
+    PAPER_10HZ_ARCSEC,
+    PAPER_TABLE4,
+    PAPER_TABLE5,
+    Cells,
+    jitter_rms_arcsec,
+)
+
+
+def _count(pairs: list[tuple[float | None, float]]) -> tuple[int, int]:
+    """(cells below their bound, cells with a value)."""
+    valued = [(v, b) for v, b in pairs if v is not None]
+    return sum(v < b for v, b in valued), len(valued)
+
+
+def summary(cells: Cells) -> list[str]:
+    """Markdown bullets, one per claim the run has cells for."""
+    lines = []
+    ol = [
+        (c.mean("rmse_arcsec"), PAPER_10HZ_ARCSEC)
+        for c in cells.of("open_10hz")
+        if 0 < c.point["noise"] <= 1e-7
+    ]
+    if ol:
+        met, n = _count(ol)
+        lines.append(f"- open loop, 10 Hz + KF, below 10 arcsec up to 1e-7: {met} of {n} cells")
+    hf = [
+        (c.mean("rmse_arcsec"), jitter_rms_arcsec(1e-6))
+        for c in cells.of("open_hf")
+        if c.point["noise"] == 1e-6
+    ]
+    if hf:
+        met, n = _count(hf)
+        worst = max(v for v, _ in hf if v is not None) if any(v for v, _ in hf) else None
+        lines.append(
+            f"- high-frequency mode tracks the 1e-6 jitter ({jitter_rms_arcsec(1e-6):.0f} arcsec "
+            f"RMS): {met} of {n} cells"
+            + (f", worst RMSE {worst:.2f} arcsec" if worst is not None else "")
+        )
+    for exp, what in (
+        ("closed_stepper10", "closed loop, stepper 10 Hz (the paper's setup)"),
+        ("closed_flexure500", "closed loop, flexure 500 Hz"),
+    ):
+        pairs = [
+            (
+                c.mean(f"sigma_{axis}_arcsec"),
+                PAPER_TABLE4[(c.point["trajectory"], axis, c.point["noise"])],
+            )
+            for c in cells.of(exp)
+            for axis in ("x", "y")
+        ]
+        if pairs:
+            met, n = _count(pairs)
+            lines.append(f"- {what}: true σ below the paper's Table 4 in {met} of {n} axis-cells")
+    comp = cells.find("compute")
+    if comp is not None and comp.mean("system_median_ms") is not None:
+        desk = next(iter(PAPER_TABLE5.values()))[0]
+        ours = comp.mean("system_median_ms")
+        lines.append(
+            f"- compute per batch (Table 5): {ours:.2f} ms median on one CPU core against the "
+            f"paper's {desk:.2f} ms with a GPU ({ours / desk:.2f}x)"
+        )
+    real = [c for c in cells.of("realistic") if c.point.get("feedforward_gain")]
+    for c in real:
+        sx, sy = c.mean("sigma_x_arcsec"), c.mean("sigma_y_arcsec")
+        if sx is not None and sy is not None:
+            verdict = "met" if max(sx, sy) <= ASTERIA_RMS_ARCSEC else "**missed**"
+            lines.append(
+                f"- realistic exposure ({c.point.get('duration_s', 0):g} s): σ {sx:.2f} / {sy:.2f} "
+                f"arcsec per axis against ASTERIA's {ASTERIA_RMS_ARCSEC} RMS: {verdict} "
+                f"({max(sx, sy) / ASTERIA_RMS_ARCSEC:.2f}x)"
+            )
+    return ["## Summary", "", *lines, ""] if lines else []
