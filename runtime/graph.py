@@ -71,6 +71,8 @@ class ProcessSpec:
     name: str
     listen: list[str] = dataclasses.field(default_factory=list)
     connect: list[str] = dataclasses.field(default_factory=list)
+    restarts: int = 0  # times the supervisor restarts it after it dies (fault row 12)
+    restart_backoff_s: float = 0.5  # before the first restart; doubled for each next one
 
 
 @dataclasses.dataclass

@@ -300,14 +300,35 @@ def _load_processes(ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec]) ->
         if not isinstance(spec, dict):
             ld.error(node.line(name), f"process {name!r}: expected listen/connect lists")
             continue
-        ld.check_keys(spec, ("listen", "connect"), f"process {name!r}")
+        ld.check_keys(spec, PROCESS_KEYS, f"process {name!r}")
         for key in ("listen", "connect"):
             value = spec.get(key, [])
             if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
                 ld.error(spec.line(key), f"process {name!r}: {key} must be a list of endpoints")
             else:
                 setattr(processes[name], key, list(value))
+        _restart_policy(ld, spec, processes[name])
     return processes
+
+
+PROCESS_KEYS = ("listen", "connect", "restarts", "restart_backoff_s")
+
+
+def _restart_policy(ld: _Loader, spec: LineDict, process: ProcessSpec) -> None:
+    """``restarts`` (0 .. 100) and ``restart_backoff_s`` (> 0, at most 60 s)."""
+    n, backoff = spec.get("restarts", 0), spec.get("restart_backoff_s", 0.5)
+    if not isinstance(n, int) or isinstance(n, bool) or not 0 <= n <= 100:
+        ld.error(spec.line("restarts"), f"process {process.name!r}: restarts must be 0 .. 100")
+    else:
+        process.restarts = n
+    ok = isinstance(backoff, (int, float)) and not isinstance(backoff, bool)
+    if not ok or not 0 < backoff <= 60:
+        ld.error(
+            spec.line("restart_backoff_s"),
+            f"process {process.name!r}: restart_backoff_s must be a number of seconds in (0, 60]",
+        )
+    else:
+        process.restart_backoff_s = float(backoff)
 
 
 def _load_expose(

@@ -19,6 +19,7 @@ from .engine import BlockFailure, ProcessEngine
 from .graph import Graph
 from .link_stats import merge_links
 from .progress import ProgressLine
+from .restart_policy import RestartPolicy
 from .results import _write_json, write_run
 from .supervisor import plan_endpoints, run_processes
 from .transport import ZenohTransport
@@ -74,6 +75,7 @@ def run_graph(
     progress = ProgressLine(stream, enabled=not quiet and stream.isatty())
     wall0 = time.perf_counter()
     problems: list[str] = []
+    restarts = None
     if len(graph.processes) == 1:
         reports, user_stop = _run_here(graph, out_dir, progress, problems, handler_deadline_ms)
     else:
@@ -83,6 +85,7 @@ def run_graph(
             from .recording_remote import RemoteRecorder
 
             recorder = RemoteRecorder(graph, out_dir)
+        restarts = RestartPolicy(graph.processes)
         try:
             with _StopFlag() as flag:
                 reports, problems = run_processes(
@@ -92,6 +95,7 @@ def run_graph(
                     lambda: flag.reason is not None,
                     progress.update,
                     extra_connect=recorder.endpoints if recorder else None,
+                    restarts=restarts,
                 )
         finally:
             if recorder is not None:
@@ -110,6 +114,9 @@ def run_graph(
     links = merge_links(reports)
     if links:  # latency over zenoh per remote output (docs/deployment.md)
         run["links"] = links
+    if restarts is not None and restarts.events:  # processes that died (fault row 12)
+        run["restarts"] = restarts.events
+    if links or "restarts" in run:
         _write_json(out_dir / "run.json", run)
     return RunOutcome(1 if status == "failed" else 0, run, out_dir)
 

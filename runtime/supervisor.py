@@ -3,7 +3,8 @@
 Every process is a child (``python -m ultrafine.runtime.worker``) in its own session, so a
 Ctrl-C reaches the supervisor alone, which stops the children in order: ``stop`` on their
 stdin, then SIGTERM, then SIGKILL after a grace period. A child that dies is reported by
-name and ends the run with a failure.
+name and ends the run with a failure, unless its process may be restarted
+(``restarts:`` under ``processes:``, runtime/restart_policy.py).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from .graph import Graph
+from .restart_policy import RestartPolicy
 
 GRACE_S = 3.0
 
@@ -102,13 +104,17 @@ def run_processes(
     start: Callable[[list[Child]], tuple[int, int]] | None = None,
     keep_going: bool = False,
     ready_timeout_s: float = 60.0,
+    restarts: RestartPolicy | None = None,
 ) -> tuple[list[dict[str, Any]], list[str]]:
     """Run every process of ``graph`` as a child; return (reports, problems).
     ``extra_connect``: endpoints every child also connects to (the supervisor's recorder).
     A host of a distributed graph (runtime/hosts_run.py) gives its own ``plan`` (its
     processes only), ``start`` (the handshake with the other hosts: returns t0 in this
     host's monotonic ns and the clock offset, or raises RuntimeError) and ``keep_going``
-    (a child that dies is reported, the others run on)."""
+    (a child that dies is reported, the others run on). A child that dies is restarted
+    as its process's ``restarts`` allow (``restarts``: the policy, whose ``events`` the
+    caller reports)."""
+    restarts = restarts if restarts is not None else RestartPolicy(graph.processes)
     plan = {
         name: (listen, connect + list(extra_connect or []))
         for name, (listen, connect) in (plan or plan_endpoints(graph)).items()
@@ -149,9 +155,20 @@ def run_processes(
             for child in dead:
                 if child.name in gone:
                     continue
-                gone.add(child.name)
                 child.finish()
-                if child.proc.returncode != 0 or child.report is None:
+                failed = child.proc.returncode != 0 or child.report is None
+                if failed and not stop_requested():
+                    new = _restart(child, restarts, stop_requested, ready_timeout_s)
+                    if new is not None:
+                        args = (graph, child.name, *plan[child.name], job_base, out_dir)
+                        children[children.index(child)] = fresh = _spawn(*args)
+                        if _wait_ready(fresh, stop_requested, ready_timeout_s):
+                            fresh.send(f"go {t0_ns} {offset_ns}")
+                        elif fresh.proc.poll() is None:
+                            fresh.proc.kill()  # never ready: dead, for the next look
+                        continue
+                gone.add(child.name)
+                if failed:
                     problems.append(child.describe_exit())
                     if keep_going and len(gone) < len(children):
                         print(f"ultrafine: {problems[-1]}; the others run on", file=sys.stderr)
@@ -169,6 +186,32 @@ def run_processes(
             if msg not in problems:
                 problems.append(msg)
     return [c.report for c in children if c.report is not None], problems
+
+
+def _restart(child: Child, policy: RestartPolicy, stop_requested, timeout_s: float):
+    """Whether to restart a dead child: waits its backoff (stoppable); True or None."""
+    why = child.describe_exit()
+    failures = (child.report or {}).get("failures") or []
+    if failures:
+        why += f" ({failures[0]})"
+    wait_s = policy.next_wait_s(child.name)
+    print(f"ultrafine: {policy.record(child.name, child.blocks, why, wait_s)}", file=sys.stderr)
+    if wait_s is None:
+        return None
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        if stop_requested():
+            return None
+        time.sleep(0.02)
+    return True
+
+
+def _wait_ready(child: Child, stop_requested, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not child.ready.wait(0.05):
+        if stop_requested() or time.monotonic() > deadline:
+            return False
+    return child.error is None and child.proc.poll() is None
 
 
 def _spawn(

@@ -1,12 +1,15 @@
 """Blocks for the fault-matrix tests (``fault_blocks:Name`` in graphs): a source of
-filter states and a block that stalls its thread for a while (a GC pause, a slow
-handler), so a real-time run overruns."""
+filter states, a block that stalls its thread for a while (a GC pause, a slow handler:
+a real-time run overruns), one that crashes its process once, and a stage-state log."""
 
 from __future__ import annotations
 
+import os
+import signal
 import time
 
 from ultrafine.blocks.messages.perception import FilterState
+from ultrafine.blocks.messages.stage import StageState
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param
 
@@ -37,3 +40,50 @@ class Stall(Block):
         if self.at_s * 1e6 <= s.t_us < self.until_s * 1e6:
             time.sleep(self.pause_ms / 1000)
         self.out.publish(s)
+
+
+class CrashOnce(Block):
+    """Kills its own process (SIGKILL) at ``at_s`` the first time only: a flag file in
+    the run folder says it already did, so the restarted process runs on."""
+
+    inp = Input(FilterState)
+    at_s = Param(1.0)
+    how = Param("sigkill", choices=("sigkill", "raise"))
+
+    @on(inp)
+    def check(self, s: FilterState) -> None:
+        flag = self.run_dir / f".crashed-{self.name}"
+        if s.t_us < self.at_s * 1e6 or flag.exists():
+            return
+        flag.write_text(str(s.t_us))
+        if self.how == "raise":
+            raise RuntimeError("injected crash")
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+class StageLog(Block):
+    """Writes every stage state it gets to ``stage.csv`` in the run folder (t_us,x_um)."""
+
+    inp = Input(StageState)
+
+    def start(self) -> None:
+        self._f = open(self.run_dir / "stage.csv", "w", encoding="ascii")  # noqa: SIM115
+
+    @on(inp)
+    def take(self, s: StageState) -> None:
+        self._f.write(f"{s.t_us},{s.x_um}\n")
+
+    def stop(self) -> None:
+        self._f.close()
+
+
+class CrashEvery(Block):
+    """Raises in its handler from ``at_s`` on (graph time): every restarted process too."""
+
+    inp = Input(FilterState)
+    at_s = Param(1.0)
+
+    @on(inp)
+    def check(self, s: FilterState) -> None:
+        if s.t_us >= self.at_s * 1e6:
+            raise RuntimeError("injected crash")
