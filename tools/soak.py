@@ -33,7 +33,13 @@ from . import soak_faults, soak_probe
 from .soak_report import markdown
 
 RECOVERED_PX = 2.0  # the loop's own error is ~0.4 px: this is back in control
-BOUNDS_PER_H = {"rss_mb": 10.0, "fds": 0.5, "handler_mean_us": 20.0, "queue_now": 1.0}
+BOUNDS_PER_H = {
+    "rss_mb": 10.0,
+    "py_objects": 2000.0,
+    "fds": 0.5,
+    "handler_mean_us": 20.0,
+    "queue_now": 1.0,
+}
 
 
 class Recovery:
@@ -145,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     real = a.real_time_s is not None
     graph_s = a.real_time_s if real else a.graph_hours * 3600.0
     segment = a.segment_s or (10.0 if real else 60.0)
-    summary = run(a.out, graph_s, real_time=real, seed=a.seed, segment_s=segment)
+    gap = (5.0, 15.0) if real else (20.0, 60.0)  # a short real-time run: faults more often
+    summary = run(a.out, graph_s, real_time=real, seed=a.seed, segment_s=segment, gap_s=gap)
     print((a.out / "soak.md").read_text())
     bad = [d["key"] for d in summary["drift"] if d["ok"] is False]
     return 1 if bad or summary["status"] != "ok" else 0

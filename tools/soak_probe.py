@@ -1,15 +1,17 @@
 """What a soak run samples after each segment, and the drift tests on the samples.
 
-Per segment: the process's resident memory (``VmRSS`` in /proc/self/status, MB), its
-open file descriptors (/proc/self/fd), the mean wall time of every handler call in the
-segment (us, from the engine's histograms), the deepest queue now and the deepest ever
-(the edges' ``max_pending``), and the true residual pointing error (the camera's truth:
-its standard deviation over the segment, arcsec). ``drift`` fits a line to a series
-against graph hours (after a warm-up) and says whether it stays within a bound.
+Per segment: the process's resident memory (``VmRSS`` in /proc/self/status, MB), the
+Python objects the garbage collector tracks, the open file descriptors (/proc/self/fd),
+the mean wall time of every handler call in the segment (us, from the engine's
+histograms), the deepest queue now and the deepest ever (the edges' ``max_pending``),
+and the true residual pointing error (the camera's truth: its standard deviation over
+the segment, arcsec). ``drift`` fits a line to a series against graph hours (after a
+warm-up) and says whether it stays within a bound.
 """
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 from typing import Any
@@ -61,6 +63,7 @@ class Probe:
             "wall_s": time.perf_counter() - self._wall0,
             "rss_mb": rss_mb(),
             "fds": open_fds(),
+            "py_objects": len(gc.get_objects()),  # flat while RSS steps: not an object leak
             "handler_mean_us": total_ns / calls / 1e3 if calls else 0.0,
             "queue_now": max((len(i.pending) for i in e.inboxes), default=0),
             "queue_max": max((i.counters.max_pending for i in e.inboxes), default=0),

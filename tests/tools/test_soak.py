@@ -41,7 +41,7 @@ def test_fault_counters_handles_and_queues(summary):
     assert {x["fds"] for x in s["samples"]} == {s["samples"][0]["fds"]}  # none leaked
     assert all(x["queue_now"] == 0 for x in s["samples"])  # nothing piles up
     drift = {d["key"]: d for d in s["drift"]}
-    assert set(drift) == {"rss_mb", "fds", "handler_mean_us", "queue_now"}
+    assert set(drift) == {"rss_mb", "py_objects", "fds", "handler_mean_us", "queue_now"}
     assert drift["fds"]["ok"] is True  # never changed: judged even on a short run
 
 
