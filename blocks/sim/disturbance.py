@@ -90,28 +90,44 @@ class Step:
 
 
 class _Binned:
-    """Values drawn per time bin of 1/rate_hz, generated lazily in time order (in chunks
-    that double, so a long run does not copy its history on every call)."""
+    """Values drawn per time bin of 1/rate_hz, generated lazily in time order. Only the
+    last ``KEEP_S`` seconds before the earliest time asked for are kept (a long run held
+    every value since 0: 1.6 kB/s per component, and its doublings made the allocator
+    keep tens of MB: the 2-hour soak, docs/faults.md); asking for older times is an
+    error. The values drawn are the same either way."""
+
+    KEEP_S = 60.0
 
     def __init__(self, rate_hz: float, rng: np.random.Generator) -> None:
         self.rate, self.rng = rate_hz, rng
         self.values = np.zeros((0, 2))
-        self.n = 0
+        self.n = 0  # bins drawn
+        self.base = 0  # the bin values[0] holds
 
     def _draw(self, n: int) -> np.ndarray:
         raise NotImplementedError
 
+    def _last(self) -> np.ndarray:
+        return self.values[self.n - 1 - self.base] if self.n else np.zeros(2)
+
     def sample(self, t: np.ndarray):
-        bins = np.floor(np.asarray(t) * self.rate).astype(np.int64)
+        bins = np.maximum(np.floor(np.asarray(t) * self.rate).astype(np.int64), 0)
+        if bins.size and int(bins.min()) < self.base:
+            raise ValueError(
+                f"jitter asked for t = {bins.min() / self.rate:.3f} s, older than the "
+                f"{self.KEEP_S:.0f} s it keeps (from {self.base / self.rate:.3f} s)"
+            )
         need = int(bins.max()) + 1 if bins.size else 0
         if need > self.n:
-            if need > len(self.values):
-                grown = np.zeros((max(need, 2 * len(self.values)), 2))
-                grown[: self.n] = self.values[: self.n]
-                self.values = grown
-            self.values[self.n : need] = self._draw(need - self.n)
+            if need - self.base > len(self.values):  # grow, dropping what is too old
+                keep = int(self.KEEP_S * self.rate)
+                start = max(self.base, min(int(bins.min()), self.n) - keep)
+                grown = np.zeros((max(need - start, 2 * (self.n - start), 16), 2))
+                grown[: self.n - start] = self.values[start - self.base : self.n - self.base]
+                self.values, self.base = grown, start
+            self.values[self.n - self.base : need - self.base] = self._draw(need - self.n)
             self.n = need
-        v = self.values[np.maximum(bins, 0)]
+        v = self.values[bins - self.base]
         return v[:, 0], v[:, 1]
 
     def jumps_us(self, t0_us: int, t1_us: int) -> np.ndarray:
@@ -137,8 +153,7 @@ class RandomWalk(_Binned):
         self.step_sigma = sigma_arcsec_per_sqrt_s / math.sqrt(rate_hz)
 
     def _draw(self, n: int) -> np.ndarray:
-        last = self.values[self.n - 1] if self.n else np.zeros(2)
-        return last + np.cumsum(self.rng.normal(0.0, self.step_sigma, (n, 2)), axis=0)
+        return self._last() + np.cumsum(self.rng.normal(0.0, self.step_sigma, (n, 2)), axis=0)
 
 
 KINDS = {

@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ultrafine.blocks.sim.disturbance import make_disturbance, paper_jitter_sigma_arcsec
+from ultrafine.blocks.sim.disturbance import (
+    Jitter,
+    RandomWalk,
+    make_disturbance,
+    paper_jitter_sigma_arcsec,
+)
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
@@ -88,3 +93,19 @@ def test_bad_components_are_validation_errors():
         PointingDisturbance.resolve_params(
             {"components": [{"kind": "sine", "freq_hz": 1, "amp": 2}]}
         )
+
+
+def test_random_components_keep_a_bounded_history_with_the_same_values():
+    """The 2-hour soak (docs/faults.md) found the jitter's whole history kept; now only
+    the last KEEP_S seconds are, and the values drawn are the same."""
+    for cls, arg in ((Jitter, 1.0), (RandomWalk, 0.5)):
+        bounded = cls(arg, 100.0, np.random.default_rng(4))
+        everything = cls(arg, 100.0, np.random.default_rng(4))
+        everything.KEEP_S = 1e12
+        for k in range(4000):  # 2000 s in 0.5 s windows
+            t = np.linspace(k * 0.5, (k + 1) * 0.5, 11)
+            for a, b in zip(bounded.sample(t), everything.sample(t), strict=True):
+                assert np.array_equal(a, b)
+        assert len(bounded.values) <= 4 * bounded.KEEP_S * 100 < len(everything.values)
+        with pytest.raises(ValueError, match="older than the 60 s it keeps"):
+            bounded.sample(np.array([10.0]))
