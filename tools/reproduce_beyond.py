@@ -69,6 +69,10 @@ SWEEPS = (
         "batch window (ms)",
         "RMSE (arcsec)",
         logx=True,
+        note="RMSE is over the batches with an estimate: read it with the tracked column. The "
+        "10 Hz pipeline's detector wants the events of a 100 ms batch; in windows of a few ms "
+        "a slowly moving star makes too few events for it. The high-frequency pipeline follows "
+        "the 10 ms jitter only with windows shorter than the jitter's hold.",
     ),
     Sweep(
         "rate",
@@ -81,7 +85,9 @@ SWEEPS = (
         "loop rate (Hz)",
         "true RMS radial residual (arcsec)",
         logx=True,
-        note="Circle trajectory, noise 1e-8 (0.84 arcsec jitter per axis).",
+        note="Circle trajectory, noise 1e-8 (0.84 arcsec jitter per axis). The stepper "
+        "loop uses one loop period of events per estimate; the flexure loop a 200 ms sliding "
+        "window and a 0.7 um dither at 5 Hz at every rate.",
     ),
     Sweep(
         "lag",
@@ -104,9 +110,11 @@ SWEEPS = (
         "slowest photoreceptor time constant, tau_max_us (us)",
         "RMSE (arcsec)",
         logx=True,
-        note="Linear trajectory (18 arcsec/s), noise 1e-9. A dark pixel's slow "
+        note="Circle trajectory (25 arcsec/s, turning), noise 1e-9. A dark pixel's slow "
         "photoreceptor makes faint stars' events trail the star; the tracker's "
-        "latency_ms (35 ms, a ground calibration) shifts the estimate's time to match.",
+        "latency_ms (35 ms, a ground calibration) shifts the estimate's time to match. "
+        "A constant lag along a straight line cancels in the translation from the map origin "
+        "(both are lagged alike); on a turning track it does not.",
     ),
 )
 

@@ -2,7 +2,7 @@
 
 The key of a graph run is the sha256 of its resolved graph (vars substituted, overrides and
 seed applied, as :func:`~ultrafine.runtime.loader.load_graph` gives it), of the code
-version (every source file of the blocks, runtime, drivers and graphs, and the runner),
+version (every source file of the blocks, runtime, drivers and graphs, and the task runner),
 and of what the run keeps (rows file and columns). Editing a block, a graph or a var
 therefore recomputes exactly the runs it touches; editing the report or the figures
 recomputes nothing. The compute benchmark's key adds the machine (its timings are the
@@ -23,7 +23,7 @@ from ultrafine.tools.result_cells import REPO
 
 # the sources whose change can change a run's result
 CODE_DIRS = ("blocks", "runtime", "drivers", "graphs")
-CODE_FILES = ("tools/reproduce_runs.py", "tools/bench_pipeline.py")
+CODE_FILES = ("tools/reproduce_task.py", "tools/result_runs.py", "tools/bench_pipeline.py")
 
 
 def default_cache_dir() -> Path:

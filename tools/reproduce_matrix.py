@@ -171,7 +171,7 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             "accuracy against the batch window, 10 Hz-style + KF",
             "sim-open-loop.yaml",
             _grid(window_ms=(3.0, 10.0, 100.0) if q else (1.0, 3.0, 10.0, 30.0, 100.0)),
-            n(2),
+            n(3),
             4.0 if q else 10.0,
             base=circle_1e8,
         ),
@@ -180,7 +180,7 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             "accuracy against the batch window, no filter, 1e-7 jitter",
             "sim-high-frequency.yaml",
             _grid(window_ms=(3.0, 10.0) if q else (1.0, 3.0, 10.0, 30.0, 100.0)),
-            n(2),
+            n(3),
             4.0 if q else 10.0,
             base={"trajectory": "circle", "noise": 1e-7},
         ),
@@ -189,7 +189,7 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             "closed loop against loop rate: stepper stage",
             "sim-closed-loop.yaml",
             _grid(loop_hz=(5.0, 10.0) if q else (2.0, 5.0, 10.0, 20.0, 50.0)),
-            n(2),
+            n(3),
             6.0 if q else 10.0,
             base={**circle_1e8, "stage": "stepper", "window_ms": 0.0},
         ),
@@ -214,9 +214,9 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
                     "tracker.latency_ms": (0.0, 35.0),
                 }
             ),
-            n(2),
+            n(3),
             6.0 if q else 20.0,
-            base={"trajectory": "linear", "noise": 1e-9},
+            base={"trajectory": "circle", "noise": 1e-9},
         ),
     ]
 

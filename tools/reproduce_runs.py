@@ -1,8 +1,6 @@
 """Running the tasks of ``ultrafine reproduce``: cached ones skipped, the rest in parallel.
 
-:func:`run_task` runs one task in this process (a graph through
-:func:`~ultrafine.tools.result_runs.run_graph_task`, or the compute benchmark of
-:mod:`~ultrafine.tools.bench_pipeline`); :func:`run_all` looks every task up in the
+:func:`run_all` looks every task up in the
 cache, runs the missing ones ``jobs`` at a time, each in a fresh spawned process with the
 wall-time and memory caps of :func:`~ultrafine.tools.result_runs.run_tasks` (longest
 first, so that the last job to finish is a short one), stores the new results and
@@ -12,62 +10,12 @@ reports progress.
 from __future__ import annotations
 
 import sys
-import time
 from typing import Any, TextIO
 
 from ultrafine.tools import result_runs
 from ultrafine.tools.reproduce_cache import Cache, task_key
 from ultrafine.tools.reproduce_progress import Progress
-
-ROWS = "rows"  # the result field holding the kept rows file
-
-
-def _identity(task: dict[str, Any], out: dict[str, Any]) -> dict[str, Any]:
-    out.update(
-        task_id=task["task_id"],
-        experiment=task["experiment"],
-        point=task["point"],
-        seed=task["seed"],
-    )
-    out.setdefault(ROWS, None)
-    return out
-
-
-def run_task(task: dict[str, Any]) -> dict[str, Any]:
-    """Run one task here; its status, problems, metrics (and rows, when it keeps them)."""
-    if task["kind"] == "pipeline":
-        return _identity(task, _run_pipeline(task))
-
-    def prepare(graph: Any, out: dict[str, Any]) -> str:
-        for block in graph.blocks.values():  # what the plots need of the evaluation
-            if block.type == "ClosedLoopEvaluation":
-                out["settle_s"] = float(block.params.get("settle_s", 0.0))
-        return task["rows_file"] or "trajectory.csv"
-
-    out = result_runs.run_graph_task(
-        task,
-        dict(task["sets"]),
-        rows_field=ROWS,
-        keep_rows=bool(task["rows_file"]),
-        prefix="ultrafine-reproduce-",
-        prepare=prepare,
-        columns=task["columns"] or None,
-    )
-    return _identity(task, out)
-
-
-def _run_pipeline(task: dict[str, Any]) -> dict[str, Any]:
-    from ultrafine.tools import bench_pipeline
-
-    out = result_runs.failed_result(task, ROWS, "")
-    wall0 = time.perf_counter()
-    try:
-        values, counts = bench_pipeline.measure(quick=task["sets"]["sequence_s"] < 35.0)
-        out.update(status="ok", problems=[], metrics={**values, **counts})
-    except Exception as exc:  # a broken benchmark must not stop the other runs
-        out["problems"] = [f"{type(exc).__name__}: {exc}"]
-    out["wall_s"] = time.perf_counter() - wall0
-    return out
+from ultrafine.tools.reproduce_task import ROWS, identity, run_task
 
 
 def run_all(
@@ -93,7 +41,7 @@ def run_all(
         try:
             keys[i] = task_key(task, machine)
         except GraphError as exc:  # a bad graph fails its runs, the others go on
-            res = _identity(task, result_runs.failed_result(task, ROWS, str(exc)))
+            res = identity(task, result_runs.failed_result(task, ROWS, str(exc)))
             results[i] = {**res, "cached": False}
             progress.finished(i, res)
             continue
@@ -120,7 +68,7 @@ def run_all(
         no_rows=ROWS,
     )
     for i, res in zip(todo, ran, strict=True):
-        res = _identity(tasks[i], res)
+        res = identity(tasks[i], res)
         cache.put(keys[i], res)
         results[i] = {**res, "cached": False}
     return [r for r in results if r is not None]
