@@ -11,7 +11,7 @@ from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand, StageState, StepGain
 from ultrafine.blocks.messages.stage_history import position_seen
 from ultrafine.runtime.block import Block, Input, Output, every, on
-from ultrafine.runtime.params import Param
+from ultrafine.runtime.params import Param, ParamError
 
 
 class PointingPid(Block):
@@ -24,7 +24,9 @@ class PointingPid(Block):
     (anti-windup) while the output is limited. Invalid estimates hold the last target
     and freeze the integrator: silence is not an error to act on; so do estimates older
     than ``max_age_ms`` on arrival (a loop overrun: stale work). An optional circular
-    dither keeps a stabilised star field moving enough to make events.
+    dither keeps a stabilised star field moving enough to make events. Every command
+    carries a time-to-live (``command_ttl_ms``): a stage holds when it runs out with no
+    newer command (a dead or partitioned controller means hold, fault row 13).
     """
 
     estimate = Input(FilterState, doc="the Kalman filter's state")
@@ -116,6 +118,29 @@ class PointingPid(Block):
         unit="ms",
         gt=0,
     )
+
+    command_ttl_ms = Param(
+        1000.0,
+        doc="each command's time-to-live: a stage drops one that arrives later and holds "
+        "when the last one runs out (0: no expiry). Must exceed two resend periods "
+        "(command_hz) and, without resends, coast_ms (the ramp the PID still means)",
+        unit="ms",
+        min=0,
+    )
+
+    @classmethod
+    def check_params(cls, values: dict) -> None:
+        ttl_ms, hz = values["command_ttl_ms"], values["command_hz"]
+        if ttl_ms > 0 and hz > 0 and ttl_ms <= 2000 / hz:
+            raise ParamError(
+                f"command_ttl_ms ({ttl_ms:g}) must exceed two resend periods "
+                f"({2000 / hz:g} ms at command_hz {hz:g})"
+            )
+        if ttl_ms > 0 and hz == 0 and ttl_ms <= values["coast_ms"]:
+            raise ParamError(
+                f"command_ttl_ms ({ttl_ms:g}) must exceed coast_ms ({values['coast_ms']:g}) "
+                "when command_hz is 0: the stage would stop a ramp the PID still means"
+            )
 
     def start(self) -> None:
         self.target = np.zeros(2)  # um, absolute, without the dither
@@ -214,6 +239,7 @@ class PointingPid(Block):
                 seq=self.seq,
                 vx_um_s=float(v_um_s[0]),
                 vy_um_s=float(v_um_s[1]),
+                ttl_ms=float(self.command_ttl_ms),
             )
         )
 

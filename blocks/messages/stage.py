@@ -26,15 +26,21 @@ class StageCommand(Message):
     ``vx_um_s``/``vy_um_s`` is the target's velocity: between commands the target moves on
     as x + vx (t - t_us), so a stage follows a ramp smoothly instead of in steps; a stage
     or drive that cannot do this holds x, y (still absolute, still safe to repeat).
+
+    ``ttl_ms`` is the command's time-to-live: it is dead at ``t_us + ttl_ms`` (graph
+    time). A stage drops a command that arrives dead and holds when the last one it took
+    runs out with no newer one (fault row 13, ``blocks/stage/command_ttl.py``); 0: it
+    never expires. Version 3 added it.
     """
 
-    VERSION = 2
+    VERSION = 3
 
     x_um: float = 0.0
     y_um: float = 0.0
     seq: int = 0
     vx_um_s: float = 0.0
     vy_um_s: float = 0.0
+    ttl_ms: float = 0.0
 
 
 class CommandOrder:

@@ -9,6 +9,7 @@ process, so a graph runs the whole CAN path without hardware.
 from __future__ import annotations
 
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
+from ultrafine.blocks.stage.command_ttl import CommandTtl
 from ultrafine.blocks.stage.limit_hold import LimitHold
 from ultrafine.blocks.stage.models import (
     STATUS_FAULT,
@@ -34,7 +35,10 @@ class CanStage(Block):
     ``_fault_latched`` follow it. After a drive reboot the position is unknown: FAULT and
     HOLD, commands refused, ``<name>_unreferenced`` 1, until ``rereference()`` (row 9).
     An axis at its travel limit for ``limit_hold_ms`` is held there with a re-centre
-    request, as in SimulatedStage (``LimitHold``, row 4).
+    request, as in SimulatedStage (``LimitHold``, row 4). A command past its time-to-live
+    is dropped on arrival; when the last one taken runs out, the set-point is held where
+    it is and HOLD set until a fresh command (``CommandTtl``, row 13; the driver's own
+    ``command_deadline_ms`` holds too, in wall time).
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -66,6 +70,7 @@ class CanStage(Block):
 
     def start(self) -> None:
         self.order = CommandOrder()
+        self.ttl = CommandTtl(self.name, self.warn, self.metric)
         self._fault_report = (0, 0, False)
         self.limits = LimitHold(self.name, self.limit_hold_ms, self.warn, self.metric)
         self._referenced = True
@@ -102,18 +107,24 @@ class CanStage(Block):
 
     @on(command)
     def take(self, cmd: StageCommand) -> None:
+        if not self.ttl.arrived(cmd, self.clock.now_us()):
+            return
         if not self.order.take(cmd):
             self.metric("stage_commands_out_of_order", self.order.dropped)
             return
         s = self.driver.snapshot()  # a held axis is pushed beyond its limit no further
         here = [s.setpoint_x_um, s.setpoint_y_um]
         x, y = self.limits.limit([cmd.x_um, cmd.y_um], self.travel_um, here)
-        if not self.driver.command(x, y) and self.driver.referenced:
+        if self.driver.command(x, y):
+            self.ttl.taken(cmd)
+        elif self.driver.referenced:
             self.metric("stage_rejected_nonfinite", self.driver.guard.rejected_nonfinite)
 
     @every("rate_hz")
     def publish(self, t_us: int) -> None:
         s = self.driver.snapshot()
+        if self.ttl.runs_out(t_us) and s.referenced:  # no fresh command: stop where it is
+            self.driver.command(s.setpoint_x_um, s.setpoint_y_um)
         status = 0
         if abs(s.x_um - s.setpoint_x_um) > 0.1 or abs(s.y_um - s.setpoint_y_um) > 0.1:
             status |= STATUS_MOVING
@@ -124,7 +135,7 @@ class CanStage(Block):
             status |= STATUS_FAULT  # not referenced: position unknown after a reboot
         if not s.referenced:
             status |= STATUS_HOLD
-        status = self.limits.watch(t_us, status)
+        status = self.ttl.status(self.limits.watch(t_us, status))
         if s.referenced != self._referenced:
             self._referenced = s.referenced
             self.metric(f"{self.name}_unreferenced", float(not s.referenced))
@@ -146,6 +157,7 @@ class CanStage(Block):
         return self.driver.rereference()
 
     def stop(self) -> None:
+        self.ttl.report()
         self.driver.close()
         if self._sim is not None:
             self._sim.stop()

@@ -6,6 +6,7 @@ import math
 from collections import deque
 
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
+from ultrafine.blocks.stage.command_ttl import CommandTtl
 from ultrafine.blocks.stage.limit_hold import LimitHold
 from ultrafine.blocks.stage.models import (
     FlexureParams,
@@ -28,6 +29,9 @@ class SimulatedStage(Block):
     ``limit_hold_ms`` is held there (fault matrix row 4, ``LimitHold``): targets beyond the
     limit are no longer pushed, HOLD and RECENTRE are set in the status, a warning names
     the axis and ``<name>_limit_holds`` counts it; a target back inside releases it.
+    A command that arrives after its time-to-live is dropped (``<name>_expired_commands``);
+    when the last one taken runs out, the target stops where its ramp had got to and HOLD
+    is set until a fresh command comes (fault row 13, ``CommandTtl``).
     """
 
     command = Input(StageCommand, doc="absolute targets", required=False)
@@ -84,14 +88,17 @@ class SimulatedStage(Block):
         self._ramp: tuple[int, float, float, float, float] | None = None
         self._last_us = 0
         self.order = CommandOrder()
+        self.ttl = CommandTtl(self.name, self.warn, self.metric)
         self.limits = LimitHold(self.name, self.limit_hold_ms, self.warn, self.metric)
 
     @on(command)
     def take(self, cmd: StageCommand) -> None:
-        if not self.order.take(cmd):
+        now_us = self.clock.now_us()
+        if not self.ttl.arrived(cmd, now_us) or not self.order.take(cmd):
             return
         if math.isfinite(cmd.x_um) and math.isfinite(cmd.y_um):
-            due = self.clock.now_us() + int(round(self.latency_ms * 1000))
+            self.ttl.taken(cmd)
+            due = now_us + int(round(self.latency_ms * 1000))
             v = (
                 (cmd.vx_um_s, cmd.vy_um_s)
                 if math.isfinite(cmd.vx_um_s + cmd.vy_um_s)
@@ -103,6 +110,8 @@ class SimulatedStage(Block):
     def step(self, t_us: int) -> None:
         self.stage.advance((t_us - self._last_us) / 1e6)  # up to now, on the old target
         self._last_us = t_us
+        if self.ttl.runs_out(t_us):
+            self._hold(self.ttl.expires_us)
         while self._pending and self._pending[0][0] <= t_us:
             self._ramp = self._pending.popleft()
         if self._ramp is not None:  # the target moves on at the commanded velocity
@@ -111,12 +120,23 @@ class SimulatedStage(Block):
             target = [x + vx * age_s, y + vy * age_s]
             here = [float(v) for v in self.stage.reported]  # a held axis is pushed no further
             self.stage.set_target(*self.limits.limit(target, self.travel_um, here))
-        status = self.limits.watch(t_us, self.stage.status)
+        status = self.ttl.status(self.limits.watch(t_us, self.stage.status))
         x, y = self.stage.reported
         self.state.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
         if self.truth.connected:
             x, y = self.stage.pos
             self.truth.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
+
+    def _hold(self, expired_us: int) -> None:
+        """The last command ran out at ``expired_us``: what was due by then took effect,
+        the rest is dropped, and the target stops where its ramp had got to."""
+        while self._pending and self._pending[0][0] <= expired_us:
+            self._ramp = self._pending.popleft()
+        self._pending.clear()
+        if self._ramp is not None:
+            due, x, y, vx, vy = self._ramp
+            age_s = max(expired_us - due, 0) / 1e6
+            self._ramp = (due, x + vx * age_s, y + vy * age_s, 0.0, 0.0)
 
     @property
     def held(self) -> list[bool]:
@@ -129,3 +149,4 @@ class SimulatedStage(Block):
     def stop(self) -> None:
         if self.order.dropped:  # only then: a clean run's metrics stay as they were
             self.metric(f"{self.name}_commands_out_of_order", self.order.dropped)
+        self.ttl.report()
