@@ -201,11 +201,14 @@ class ProcessEngine:
         return call
 
     def _guard(self, block: str, label: str, fn: Any) -> Any:
+        self.current = (block, label, time.perf_counter_ns())  # for the hang watch too
         try:
             return fn()
         except Exception:
             self._fail(block, label)
             return None
+        finally:
+            self.current = None
 
     def _fail(self, block: str, label: str) -> None:
         exc = sys.exc_info()[1]

@@ -73,6 +73,7 @@ class ProcessSpec:
     connect: list[str] = dataclasses.field(default_factory=list)
     restarts: int = 0  # times the supervisor restarts it after it dies (fault row 12)
     restart_backoff_s: float = 0.5  # before the first restart; doubled for each next one
+    hang_timeout_s: float | None = None  # no progress this long: hung, killed (row 12)
 
 
 @dataclasses.dataclass

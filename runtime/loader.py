@@ -311,11 +311,12 @@ def _load_processes(ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec]) ->
     return processes
 
 
-PROCESS_KEYS = ("listen", "connect", "restarts", "restart_backoff_s")
+PROCESS_KEYS = ("listen", "connect", "restarts", "restart_backoff_s", "hang_timeout_s")
 
 
 def _restart_policy(ld: _Loader, spec: LineDict, process: ProcessSpec) -> None:
-    """``restarts`` (0 .. 100) and ``restart_backoff_s`` (> 0, at most 60 s)."""
+    """``restarts`` (0 .. 100), ``restart_backoff_s`` (> 0, at most 60 s) and
+    ``hang_timeout_s`` (> 0, at most 3600 s; absent: not watched)."""
     n, backoff = spec.get("restarts", 0), spec.get("restart_backoff_s", 0.5)
     if not isinstance(n, int) or isinstance(n, bool) or not 0 <= n <= 100:
         ld.error(spec.line("restarts"), f"process {process.name!r}: restarts must be 0 .. 100")
@@ -329,6 +330,16 @@ def _restart_policy(ld: _Loader, spec: LineDict, process: ProcessSpec) -> None:
         )
     else:
         process.restart_backoff_s = float(backoff)
+    hang = spec.get("hang_timeout_s")
+    if hang is None:
+        return
+    if isinstance(hang, bool) or not isinstance(hang, (int, float)) or not 0 < hang <= 3600:
+        ld.error(
+            spec.line("hang_timeout_s"),
+            f"process {process.name!r}: hang_timeout_s must be a number of seconds in (0, 3600]",
+        )
+    else:
+        process.hang_timeout_s = float(hang)
 
 
 def _load_expose(

@@ -6,7 +6,9 @@ at most N times; the k-th restart waits ``restart_backoff_s * 2**(k-1)``. The re
 child joins the running graph at the first tick from now (the real-time clock goes on),
 its blocks start afresh. Meanwhile the others run on; a stage in another process holds
 its last absolute target (no commands come), and a CAN stage holds after its command
-deadline. Plain logic; the supervisor does the spawning.
+deadline. A hung child (alive, no progress for ``hang_timeout_s``: runtime/hang_watch.py)
+is killed and then counts as a death (``reason: hung`` in its event). Plain logic; the
+supervisor does the spawning.
 """
 
 from __future__ import annotations
@@ -30,8 +32,11 @@ class RestartPolicy:
             return None
         return self.backoff_s[name] * 2**n
 
-    def record(self, name: str, blocks: list[str], why: str, wait_s: float | None) -> str:
-        """Note a death and what is done about it; the line to print."""
+    def record(
+        self, name: str, blocks: list[str], why: str, wait_s: float | None, reason: str = "died"
+    ) -> str:
+        """Note a death (``reason``: died, or hung and killed) and what is done about it;
+        the line to print."""
         if wait_s is None:
             cap = self.caps.get(name, 0)
             what = f"not restarted (restarts used: {self.used.get(name, 0)} of {cap})"
@@ -39,6 +44,12 @@ class RestartPolicy:
             self.used[name] += 1
             what = f"restart {self.used[name]} of {self.caps[name]} in {wait_s:.2f} s"
         self.events.append(
-            {"process": name, "blocks": blocks, "why": why, "restarted": wait_s is not None}
+            {
+                "process": name,
+                "blocks": blocks,
+                "reason": reason,
+                "why": why,
+                "restarted": wait_s is not None,
+            }
         )
         return f"{why}: {what}"

@@ -60,6 +60,7 @@ class Scheduler:
         self._posted: queue.SimpleQueue = queue.SimpleQueue()
         self.stop_reason: str | None = None
         self.executed = 0
+        self.cycles = 0  # passes of the real-time loop: the heartbeat's progress (row 12)
 
     def now_us(self) -> int:
         return self.clock.now_us()
@@ -133,6 +134,7 @@ class Scheduler:
     def _run_realtime(self, end_us: int | None) -> None:
         ready, timed, clock = self._ready, self._timed, self.clock
         while self.stop_reason is None:
+            self.cycles += 1
             self._drain_posted()
             while ready and self.stop_reason is None:
                 fn, arg = ready.popleft()

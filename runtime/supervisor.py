@@ -4,7 +4,10 @@ Every process is a child (``python -m ultrafine.runtime.worker``) in its own ses
 Ctrl-C reaches the supervisor alone, which stops the children in order: ``stop`` on their
 stdin, then SIGTERM, then SIGKILL after a grace period. A child that dies is reported by
 name and ends the run with a failure, unless its process may be restarted
-(``restarts:`` under ``processes:``, runtime/restart_policy.py).
+(``restarts:`` under ``processes:``, runtime/restart_policy.py). A child that is alive
+but makes no progress for its process's ``hang_timeout_s`` is hung
+(runtime/hang_watch.py): named with the block it is stuck in, killed, and restarted or
+not under the same policy.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from .graph import Graph
+from .hang_watch import Heartbeat, heartbeat_s
 from .restart_policy import RestartPolicy
 
 GRACE_S = 3.0
@@ -54,6 +58,8 @@ class Child:
         self.report: dict[str, Any] | None = None
         self.error: str | None = None
         self.progress: dict[str, Any] = {}
+        self.beat = Heartbeat()
+        self.hung: str | None = None  # why it was killed as hung
         self._reader = threading.Thread(target=self._read, args=(status_r,), daemon=True)
         self._reader.start()
 
@@ -70,6 +76,7 @@ class Child:
                     self.ready.set()
                 elif kind == "progress":
                     self.progress = event
+                    self.beat.beat(event, time.monotonic())
                 elif kind == "done":
                     self.report = event["report"]
                 elif kind == "error":
@@ -83,7 +90,25 @@ class Child:
         except (BrokenPipeError, OSError, ValueError):
             pass
 
+    def go(self, t0_ns: int, offset_ns: int) -> None:
+        """Start its clock: from now on its heartbeat must show progress."""
+        self.beat.started(time.monotonic())
+        self.send(f"go {t0_ns} {offset_ns}")
+
+    def check_hung(self, timeout_s: float | None) -> bool:
+        """Kill it when it has made no progress for ``timeout_s``; True when it was."""
+        why = None if self.hung else self.beat.hung(time.monotonic(), timeout_s)
+        if why is None or self.proc.poll() is not None:
+            return False
+        self.hung = f"process {self.name!r} (blocks: {', '.join(self.blocks)}) {why}"
+        print(f"ultrafine: {self.hung}: killed", file=sys.stderr, flush=True)
+        self.proc.kill()
+        self.proc.wait()
+        return True
+
     def describe_exit(self) -> str:
+        if self.hung:
+            return self.hung
         code = self.proc.returncode
         how = f"was killed by signal {-code}" if code is not None and code < 0 else f"exited {code}"
         return f"process {self.name!r} (blocks: {', '.join(self.blocks)}) {how}"
@@ -145,12 +170,15 @@ def run_processes(
             except RuntimeError as exc:
                 return [], [str(exc)]
         for child in children:
-            child.send(f"go {t0_ns} {offset_ns}")
+            child.go(t0_ns, offset_ns)
         print(f"ultrafine: {len(children)} processes running", file=sys.stderr, flush=True)
         gone: set[str] = set()
         while True:
             if stop_requested():
                 break
+            for child in children:
+                if child.name not in gone:
+                    child.check_hung(graph.processes[child.name].hang_timeout_s)
             dead = [c for c in children if c.proc.poll() is not None]
             for child in dead:
                 if child.name in gone:
@@ -163,7 +191,7 @@ def run_processes(
                         args = (graph, child.name, *plan[child.name], job_base, out_dir)
                         children[children.index(child)] = fresh = _spawn(*args)
                         if _wait_ready(fresh, stop_requested, ready_timeout_s):
-                            fresh.send(f"go {t0_ns} {offset_ns}")
+                            fresh.go(t0_ns, offset_ns)
                         elif fresh.proc.poll() is None:
                             fresh.proc.kill()  # never ready: dead, for the next look
                         continue
@@ -195,7 +223,9 @@ def _restart(child: Child, policy: RestartPolicy, stop_requested, timeout_s: flo
     if failures:
         why += f" ({failures[0]})"
     wait_s = policy.next_wait_s(child.name)
-    print(f"ultrafine: {policy.record(child.name, child.blocks, why, wait_s)}", file=sys.stderr)
+    reason = "hung" if child.hung else "died"
+    line = policy.record(child.name, child.blocks, why, wait_s, reason=reason)
+    print(f"ultrafine: {line}", file=sys.stderr)
     if wait_s is None:
         return None
     deadline = time.monotonic() + wait_s
@@ -230,6 +260,7 @@ def _spawn(
         "connect": connect,
         "status_fd": status_w,
         "out_dir": str(out_dir),
+        "heartbeat_s": heartbeat_s(graph.processes[name].hang_timeout_s),
     }
     job_path = out_dir / f".job-{name}.json"
     job_path.write_text(json.dumps(job))

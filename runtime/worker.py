@@ -65,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda s, _f: engine.scheduler.request_stop(signal.Signals(s).name))
         threading.Thread(target=_watch_stdin, args=(engine,), daemon=True).start()
-        threading.Thread(target=_progress, args=(engine, fd), daemon=True).start()
+        beat_s = job.get("heartbeat_s", 0.5)
+        threading.Thread(target=_progress, args=(engine, fd, beat_s), daemon=True).start()
         while time.monotonic_ns() < engine.clock.t0_ns:
             time.sleep(0.001)
         engine.run(job["duration_s"])
@@ -98,17 +99,26 @@ def _watch_stdin(engine: ProcessEngine) -> None:
     engine.scheduler.request_stop("stopped by the supervisor")
 
 
-def _progress(engine: ProcessEngine, fd: int) -> None:
+def _progress(engine: ProcessEngine, fd: int, period_s: float) -> None:
+    """The heartbeat (runtime/hang_watch.py): graph time, messages, the scheduler's
+    progress count and the block handler running; a last one says it is stopping."""
     while engine.scheduler.stop_reason is None:
-        time.sleep(0.5)
-        _emit(
-            fd,
-            {
-                "event": "progress",
-                "graph_time_s": engine.clock.now_s(),
-                "messages": engine.messages_delivered(),
-            },
-        )
+        time.sleep(period_s)
+        _emit(fd, _heartbeat(engine))
+    _emit(fd, {**_heartbeat(engine), "stopping": True})
+
+
+def _heartbeat(engine: ProcessEngine) -> dict[str, Any]:
+    current = engine.current
+    if current is not None:
+        current = [current[0], current[1], (time.perf_counter_ns() - current[2]) / 1e9]
+    return {
+        "event": "progress",
+        "graph_time_s": engine.clock.now_s(),
+        "messages": engine.messages_delivered(),
+        "progress": engine.scheduler.cycles + engine.scheduler.executed,
+        "current": current,
+    }
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Blocks for the fault-matrix tests (``fault_blocks:Name`` in graphs): a source of
 filter states, a block that stalls its thread for a while (a GC pause, a slow handler:
-a real-time run overruns), one that crashes its process once, and a stage-state log."""
+a real-time run overruns), one that crashes its process once, one that hangs it (alive,
+no progress) and a stage-state log."""
 
 from __future__ import annotations
 
@@ -62,7 +63,8 @@ class CrashOnce(Block):
 
 
 class StageLog(Block):
-    """Writes every stage state it gets to ``stage.csv`` in the run folder (t_us,x_um)."""
+    """Writes every stage state it gets to ``stage.csv`` in the run folder
+    (t_us,x_um,status)."""
 
     inp = Input(StageState)
 
@@ -71,7 +73,7 @@ class StageLog(Block):
 
     @on(inp)
     def take(self, s: StageState) -> None:
-        self._f.write(f"{s.t_us},{s.x_um}\n")
+        self._f.write(f"{s.t_us},{s.x_um},{s.status}\n")
 
     def stop(self) -> None:
         self._f.close()
@@ -87,3 +89,27 @@ class CrashEvery(Block):
     def check(self, s: FilterState) -> None:
         if s.t_us >= self.at_s * 1e6:
             raise RuntimeError("injected crash")
+
+
+class Hang(Block):
+    """``hang_after_s`` after the first filter state its process's life got, its handler
+    never returns (a deadlock, an endless wait: the process is alive and makes no
+    progress): every life of the process hangs, each appending its graph time (us) to
+    ``.hung-<name>`` in the run folder."""
+
+    inp = Input(FilterState)
+    hang_after_s = Param(1.0)
+
+    def start(self) -> None:
+        self._first_us: int | None = None
+
+    @on(inp)
+    def check(self, s: FilterState) -> None:
+        if self._first_us is None:
+            self._first_us = s.t_us
+        if s.t_us - self._first_us < self.hang_after_s * 1e6:
+            return
+        with open(self.run_dir / f".hung-{self.name}", "a", encoding="ascii") as f:
+            f.write(f"{s.t_us}\n")
+        while True:
+            time.sleep(1.0)
