@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         "command": "ultrafine reproduce " + shlex.join(argv) if argv else "ultrafine reproduce",
         "quick": args.quick,
         "date": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": git_commit(),
+        "commit": git_commit(exclude=(args.out, *((args.publish,) if args.publish else ()))),
         "code": code_version(),
         **{k: host[k] for k in ("cpu", "cpus", "platform", "python", "hostname")},
         "jobs": args.jobs,

@@ -24,8 +24,9 @@ from ultrafine.tools.result_cells import REPO, seeds_text
 from ultrafine.tools.result_runs import DEFAULT_TIMEOUT_S
 
 
-def git_commit() -> str:
-    """The checkout's HEAD (12 hex digits), noting uncommitted changes."""
+def git_commit(exclude: tuple[Path, ...] = ()) -> str:
+    """The checkout's HEAD (12 hex digits), noting uncommitted changes (other than in the
+    ``exclude`` paths: a report's own outputs, say)."""
     try:
         sha = subprocess.run(
             ["git", "rev-parse", "--short=12", "HEAD"],
@@ -34,8 +35,13 @@ def git_commit() -> str:
             text=True,
             check=True,
         ).stdout.strip()
+        skip = [f":(exclude){Path(p).resolve()}" for p in exclude]
         dirty = subprocess.run(
-            ["git", "status", "--porcelain"], cwd=REPO, capture_output=True, text=True, check=True
+            ["git", "status", "--porcelain", "--", str(REPO), *skip],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            check=True,
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown (not a git checkout)"
