@@ -118,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         **{k: host[k] for k in ("cpu", "cpus", "platform", "python", "hostname")},
         "jobs": args.jobs,
         "wall_s": time.perf_counter() - wall0,
+        "runs_wall_s": sum(float(r.get("wall_s") or 0.0) for r in results),
         "runs": {
             "total": len(results),
             "cached": sum(r["cached"] for r in results),

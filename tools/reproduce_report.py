@@ -47,7 +47,9 @@ def _header(meta: dict[str, Any]) -> list[str]:
         f"- machine: {meta['cpu']}, {meta['cpus']} cores, {meta['platform']}, "
         f"Python {meta['python']}",
         f"- runs: {runs['total']} ({runs['computed']} computed, {runs['cached']} from the cache, "
-        f"{runs['failed']} failed); --jobs {meta['jobs']}; wall time {meta['wall_s'] / 60:.1f} min",
+        f"{runs['failed']} failed); --jobs {meta['jobs']}; "
+        f"wall time {meta['wall_s'] / 60:.1f} min; the runs took "
+        f"{meta['runs_wall_s'] / 60:.1f} min of process time in all (cached ones when they ran)",
         "",
     ]
 
@@ -138,7 +140,7 @@ def _table4(cells: Cells, exp: str, title: str) -> list[str]:
     return lines + [""]
 
 
-def _table5(cells: Cells, jobs: int) -> list[str]:
+def _table5(cells: Cells) -> list[str]:
     c = cells.find("compute")
     if c is None or c.mean("system_median_ms") is None:
         return []
@@ -150,10 +152,9 @@ def _table5(cells: Cells, jobs: int) -> list[str]:
         "10 ms batches), each stage timed per batch on one CPU core; ours are medians. "
         "Ratio is ours over the paper's desktop (i7-8700 + Titan X GPU)."
         + (
-            f" Timed with --jobs {jobs}: other runs shared the machine meanwhile; "
-            "`ultrafine bench pipeline` times it alone."
-            if jobs > 1
-            else ""
+            " Timed while other runs shared the machine; `ultrafine bench pipeline` times it alone."
+            if (c.mean("runs_alongside") or 0) > 0
+            else " Timed with no other reproduce run beside it."
         ),
         "",
         "| system | per batch (ms) | rate (Hz) | star detection (ms) | median filter (ms) |",
@@ -233,7 +234,7 @@ def render(cells: Cells, meta: dict[str, Any], out_dir: Path, prefix: str = "") 
         lines += _table4(cells, exp, title)
         for name in reproduce_figures.closed_loop(cells, out_dir, exp):
             lines += [f"![Fig. 12 {exp}]({prefix}{name})", ""]
-    lines += _table5(cells, int(meta.get("jobs", 1)))
+    lines += _table5(cells)
     lines += _realistic(cells, prefix, reproduce_figures.realistic(cells, out_dir))
     lines += ["## Beyond the paper", ""]
     for sweep in reproduce_beyond.SWEEPS:

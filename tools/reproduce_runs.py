@@ -69,6 +69,9 @@ def run_all(
     )
     for i, res in zip(todo, ran, strict=True):
         res = identity(tasks[i], res)
+        if tasks[i]["kind"] == "pipeline" and res.get("status") == "ok":
+            # a timing is only clean if nothing else ran beside it: say how many could have
+            res["metrics"]["runs_alongside"] = min(jobs, len(todo)) - 1
         cache.put(keys[i], res)
         results[i] = {**res, "cached": False}
     return [r for r in results if r is not None]
