@@ -35,6 +35,7 @@ class Sweep:
     ylabel: str
     logx: bool = False
     x_metric: bool = False  # x is a metric of the cell (its mean), not a point value
+    logy: bool = False
     note: str = ""
 
 
@@ -85,6 +86,7 @@ SWEEPS = (
         "loop rate (Hz)",
         "true RMS radial residual (arcsec)",
         logx=True,
+        logy=True,
         note="Circle trajectory, noise 1e-8 (0.84 arcsec jitter per axis). The stepper "
         "loop uses one loop period of events per estimate; the flexure loop a 200 ms sliding "
         "window and a 0.7 um dither at 5 Hz at every rate.",
@@ -156,6 +158,8 @@ def figure(sweep: Sweep, cells: Cells, out_dir: Path) -> str | None:
     ax.set(xlabel=sweep.xlabel, ylabel=sweep.ylabel, title=sweep.title)
     if sweep.logx:
         ax.set_xscale("log")
+    if sweep.logy:
+        ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return save(fig, out_dir, f"beyond-{sweep.key}.png")
