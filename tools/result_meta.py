@@ -35,7 +35,8 @@ def git_commit(exclude: tuple[Path, ...] = ()) -> str:
             text=True,
             check=True,
         ).stdout.strip()
-        skip = [f":(exclude){Path(p).resolve()}" for p in exclude]
+        inside = [Path(p).resolve() for p in exclude]  # git refuses paths outside the repo
+        skip = [f":(exclude){p}" for p in inside if p.is_relative_to(REPO.resolve())]
         dirty = subprocess.run(
             ["git", "status", "--porcelain", "--", str(REPO), *skip],
             cwd=REPO,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import shutil
 import time
 
 import pytest
@@ -81,3 +83,21 @@ def test_main_passes_options(tool, tmp_path):
             duration_help="h",
             generate=fake_generate,
         )
+
+
+def test_git_commit_ignores_excluded_outputs_and_paths_outside_the_checkout(tmp_path):
+    from ultrafine.tools.result_cells import REPO
+    from ultrafine.tools.result_meta import git_commit
+
+    before = git_commit()
+    if before.startswith("unknown"):
+        pytest.skip("not a git checkout")
+    assert git_commit(exclude=(tmp_path,)) == before  # outside the repo: not an error
+    out = REPO / f".test-outputs-{os.getpid()}"
+    try:
+        out.mkdir()
+        (out / "report.md").write_text("a report's own output\n")
+        assert git_commit(exclude=(out,)) == before
+        assert git_commit().endswith("with uncommitted changes")
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
