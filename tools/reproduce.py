@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parse(argv)
     except SystemExit as exc:
-        return int(exc.code or 0) and 2
+        return 2 if exc.code else 0  # --help exits 0, a bad argument 2
     exps = experiments(args.quick, args.seeds)
     if args.list:
         for e in exps:

@@ -125,10 +125,11 @@ def _cells(cells: Cells, line: Line) -> list[Cell]:
     return [c for c in cells.of(line.experiment) if all(c.point.get(k) == v for k, v in line.where)]
 
 
-def _xy(sweep: Sweep, cells: list[Cell]) -> list[tuple[float, float, float]]:
+def _xy(sweep: Sweep, line: Line, cells: list[Cell]) -> list[tuple[float, float, float]]:
+    """(x, y, y's 95 % half-width) of the line's cells, sorted by x."""
     pts = []
     for c in cells:
-        x = c.mean(sweep.lines[0].x) if sweep.x_metric else c.point.get(sweep.lines[0].x)
+        x = c.mean(line.x) if sweep.x_metric else c.point.get(line.x)
         y = c.mean(sweep.y)
         if x is not None and y is not None:
             pts.append((float(x), y, c.ci(sweep.y) or 0.0))
@@ -141,7 +142,7 @@ def figure(sweep: Sweep, cells: Cells, out_dir: Path) -> str | None:
     fig, ax = plt.subplots(figsize=(6.4, 4))
     drawn = False
     for line in sweep.lines:
-        pts = _xy(dataclasses.replace(sweep, lines=(line,)), _cells(cells, line))
+        pts = _xy(sweep, line, _cells(cells, line))
         if not pts:
             continue
         drawn = True

@@ -15,7 +15,8 @@ from typing import Any
 
 from ultrafine.tools.bench_pipeline import PAPER as PAPER_TABLE5
 from ultrafine.tools.closed_loop_cells import PAPER_TABLE4
-from ultrafine.tools.result_cells import PAPER_10HZ_ARCSEC, jitter_rms_arcsec
+from ultrafine.tools.realistic_results import ASTERIA_RMS_ARCSEC
+from ultrafine.tools.result_cells import PAPER_10HZ_ARCSEC, jitter_rms_arcsec, paper_claim
 from ultrafine.tools.result_stats import mean_ci
 
 __all__ = [
@@ -26,10 +27,18 @@ __all__ = [
     "Cell",
     "Cells",
     "jitter_rms_arcsec",
+    "open_loop_bound",
     "ratio",
 ]
 
-ASTERIA_RMS_ARCSEC = 0.5  # NOTES.md: ASTERIA's on-orbit RMS over 20-minute observations
+# the open-loop experiments and the modes of result_cells whose paper claims they test
+OPEN_LOOP_MODES = {"open_10hz": "10hz", "open_hf": "hf"}
+
+
+def open_loop_bound(experiment: str, noise: float) -> float | None:
+    """The RMSE the paper's claim bounds an open-loop cell by (None: it claims nothing)."""
+    claim = paper_claim(OPEN_LOOP_MODES[experiment], noise)
+    return None if claim is None else claim[1]
 
 
 @dataclasses.dataclass
@@ -91,7 +100,7 @@ class Cells:
     def find(self, experiment: str, **point: Any) -> Cell | None:
         """The cell whose point has these values (None: not run, e.g. in --quick)."""
         for c in self.of(experiment):
-            if all(_same(c.point.get(k.replace("__", ".")), v) for k, v in point.items()):
+            if all(_same(c.point.get(k), v) for k, v in point.items()):
                 return c
         return None
 

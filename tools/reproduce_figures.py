@@ -12,12 +12,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ultrafine.tools.closed_loop_plots import error_ellipse
-from ultrafine.tools.reproduce_cells import PAPER_10HZ_ARCSEC, PAPER_TABLE4, Cells
+from ultrafine.tools.closed_loop_plots import CIRCLE_ARCSEC, error_ellipse
+from ultrafine.tools.realistic_results import IFOV_ARCSEC
+from ultrafine.tools.reproduce_cells import (
+    PAPER_10HZ_ARCSEC,
+    PAPER_TABLE4,
+    Cells,
+    jitter_rms_arcsec,
+)
 from ultrafine.tools.reproduce_matrix import TRAJECTORIES
 
-IFOV_ARCSEC = 4.219  # arcsec per pixel (4.86 um pitch, 237.6 mm focal length; NOTES.md)
-CIRCLE_ARCSEC = 10.0  # the paper's Fig. 12 reference circle
 DPI = 110
 
 
@@ -64,7 +68,7 @@ def rmse_vs_noise(cells: Cells, out_dir: Path) -> str | None:
                 label=f"ours: {traj}",
             )
         levels = np.array([1e-9, 1e-8, 1e-7, 1e-6])
-        jitter = 84.4e6 * levels * np.sqrt(2.0)
+        jitter = [jitter_rms_arcsec(level) for level in levels]
         ax.plot(levels, jitter, "k:", label="jitter RMS (not tracking it)")
         if exp == "open_10hz":
             ax.plot([1e-9, 1e-7], [PAPER_10HZ_ARCSEC] * 2, "r--", lw=2, label="paper: < 10 arcsec")

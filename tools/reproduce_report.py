@@ -14,11 +14,10 @@ from typing import Any
 from ultrafine.tools import reproduce_beyond, reproduce_figures
 from ultrafine.tools.reproduce_cells import (
     ASTERIA_RMS_ARCSEC,
-    PAPER_10HZ_ARCSEC,
     PAPER_TABLE4,
     PAPER_TABLE5,
     Cells,
-    jitter_rms_arcsec,
+    open_loop_bound,
     ratio,
 )
 from ultrafine.tools.reproduce_matrix import OPEN_NOISES, TABLE4_NOISES, TRAJECTORIES
@@ -84,11 +83,7 @@ def _open_loop(cells: Cells, prefix: str, figs: dict[str, str | None]) -> list[s
             lines.append(f"| {traj} | " + " | ".join(row) + " |")
         paper, rat = [], []
         for n in noises:
-            bound = (
-                PAPER_10HZ_ARCSEC
-                if exp == "open_10hz" and n <= 1e-7
-                else (jitter_rms_arcsec(n) if exp == "open_hf" and n == 1e-6 else None)
-            )
+            bound = open_loop_bound(exp, n)
             paper.append("-" if bound is None else f"< {bound:.3g}")
             worst = [c.mean("rmse_arcsec") for c in cells.of(exp) if c.point["noise"] == n]
             worst = [w for w in worst if w is not None]

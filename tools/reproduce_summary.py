@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from ultrafine.tools.reproduce_cells import (
     ASTERIA_RMS_ARCSEC,
-    PAPER_10HZ_ARCSEC,
     PAPER_TABLE4,
     PAPER_TABLE5,
     Cells,
     jitter_rms_arcsec,
+    open_loop_bound,
 )
 
 
@@ -26,17 +26,17 @@ def summary(cells: Cells) -> list[str]:
     """Markdown bullets, one per claim the run has cells for."""
     lines = []
     ol = [
-        (c.mean("rmse_arcsec"), PAPER_10HZ_ARCSEC)
+        (c.mean("rmse_arcsec"), open_loop_bound("open_10hz", c.point["noise"]))
         for c in cells.of("open_10hz")
-        if 0 < c.point["noise"] <= 1e-7
+        if c.point["noise"] > 0 and open_loop_bound("open_10hz", c.point["noise"]) is not None
     ]
     if ol:
         met, n = _count(ol)
         lines.append(f"- open loop, 10 Hz + KF, below 10 arcsec up to 1e-7: {met} of {n} cells")
     hf = [
-        (c.mean("rmse_arcsec"), jitter_rms_arcsec(1e-6))
+        (c.mean("rmse_arcsec"), open_loop_bound("open_hf", c.point["noise"]))
         for c in cells.of("open_hf")
-        if c.point["noise"] == 1e-6
+        if open_loop_bound("open_hf", c.point["noise"]) is not None
     ]
     if hf:
         met, n = _count(hf)
