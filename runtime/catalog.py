@@ -3,17 +3,39 @@
 from __future__ import annotations
 
 import inspect
+import re
 from typing import Any
 
 from .block import Block
 from .registry import builtin_blocks
 
+# Words whose final '.' does not end a sentence ("e.g. a star", "cf. section 4").
+_ABBREVIATIONS = {"e.g", "i.e", "cf", "vs", "approx", "fig", "eq", "al", "resp"}
+_SENTENCE_END = re.compile(r"[.!?](?=\s|$)")
+
+
+def summary(doc: str) -> str:
+    """The first sentence of a docstring, on one line, without reStructuredText backticks.
+
+    A sentence ends at '.', '!' or '?' followed by white space or the end (so '0.5' and
+    'NOTES.md' do not end one), except after an abbreviation such as 'e.g.'. A first
+    paragraph with no sentence end is given whole.
+    """
+    paragraph = " ".join(re.split(r"\n\s*\n", inspect.cleandoc(doc))[0].split())
+    paragraph = re.sub(r"``(.+?)``", r"\1", paragraph)
+    paragraph = re.sub(r"`([^`]+)`", r"\1", paragraph).replace("`", "")
+    for end in _SENTENCE_END.finditer(paragraph):
+        words = paragraph[: end.start()].split()
+        if end.group() == "." and words and words[-1].lstrip("(").lower() in _ABBREVIATIONS:
+            continue
+        return paragraph[: end.end()]
+    return paragraph
+
 
 def describe(cls: type[Block]) -> dict[str, Any]:
     """Ports (with message types), parameters (type, default, unit, doc, range) and timers."""
-    doc = inspect.getdoc(cls) or ""
     return {
-        "doc": doc.splitlines()[0] if doc else "",
+        "doc": summary(inspect.getdoc(cls) or ""),
         "module": cls.__module__,
         "inputs": {
             n: {
