@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, TextIO
 
@@ -38,6 +39,16 @@ class ProgressLine:
             self.stream.flush()
 
 
+def format_metric(value: Any) -> str:
+    """A metric for the table: a count (an integral value) as an integer, 1931270 and not
+    1.93127e+06; other numbers to 6 significant digits; anything else as it is."""
+    if not isinstance(value, float):
+        return str(value)
+    if math.isfinite(value) and value.is_integer() and abs(value) <= 2**53:  # exact in a float
+        return str(int(value))
+    return f"{value:.6g}"
+
+
 def summary_table(run: dict[str, Any], metrics: dict[str, float]) -> str:
     """A plain-text summary of a finished run (blocks, edges with losses, metrics)."""
     lines = [
@@ -66,7 +77,7 @@ def summary_table(run: dict[str, Any], metrics: dict[str, float]) -> str:
     if metrics:
         lines += ["", "  metrics:"]
         width = max(len(k) for k in metrics)
-        lines += [f"    {k:<{width}}  {v:.6g}" for k, v in metrics.items()]
+        lines += [f"    {k:<{width}}  {format_metric(v)}" for k, v in metrics.items()]
     for problem in run["problems"]:
         lines.append(f"  problem: {problem}")
     return "\n".join(lines)
