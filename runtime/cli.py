@@ -1,4 +1,4 @@
-"""The ``ultrafine`` command line: run, check, blocks, graph, bench.
+"""The ``ultrafine`` command line: run, check, blocks, graph, bench, reproduce, view, inspect.
 
 Exit status: 0 success, 1 a run that failed (a block raised, a process died), 2 bad input
 (graph validation errors, bad arguments).
@@ -90,7 +90,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .link_stats import format_links
 
         print(summary_table(outcome.run, metrics) + format_links(outcome.run))
-    print(f"results in {out_dir}", file=sys.stderr)
+    print(f"results in {out_dir}")  # after the table, on its stream (with --quiet, alone)
     return outcome.exit_code
 
 
@@ -139,6 +139,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return reproduce_main(args.rest)
 
 
+def _inspect_formats() -> list[str]:
+    """The file suffixes ``ultrafine inspect`` knows: every event format's, and .mcap."""
+    from ultrafine.blocks.io.reader import FORMATS
+
+    return [s for f in FORMATS for s in f.suffixes] + [".mcap"]
+
+
 def cmd_inspect(args: argparse.Namespace) -> int:
     if args.file.lower().endswith(".mcap"):  # a recording (docs/recording.md)
         from .recording_inspect import main as inspect_recording
@@ -155,6 +162,10 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     try:
         print(inspect_main(args.file, as_json=args.json), end="")
     except EventFileError as exc:
+        if exc.offset is None and exc.reason.startswith("unknown event file format"):
+            suffix = Path(args.file).suffix.lower() or "(no suffix)"
+            known = ", ".join(_inspect_formats())
+            return _usage_error(f"{exc.path}: unknown file format '{suffix}' (known: {known})")
         return _usage_error(str(exc))
     return 0
 
@@ -166,7 +177,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ultrafine", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="ultrafine")
     parser.add_argument("--version", action="version", version=f"ultrafine {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -249,9 +260,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_view)
 
     p = sub.add_parser("inspect", help="summarise an event file or an MCAP recording")
-    p.add_argument("file", help="event file (Prophesee RAW: EVT 3.0 or EVT 2.0) or .mcap recording")
+    p.add_argument(
+        "file",
+        help="event file or .mcap recording (known: " + ", ".join(_inspect_formats()) + ")",
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(fn=cmd_inspect)
+    parser.description = "Commands: " + ", ".join(sub.choices) + "."  # every one, always
     return parser
 
 

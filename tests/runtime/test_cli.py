@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import re
 import subprocess
 import sys
 
@@ -158,3 +160,41 @@ def test_set_values_are_yaml_scalars_or_flow_collections():
     assert parse_scalar("{kind: sine, freq_hz: 80}") == {"kind": "sine", "freq_hz": 80}
     assert parse_scalar("- a") == "- a"  # block syntax stays text (a path, say)
     assert parse_scalar("runs/a.raw") == "runs/a.raw"
+
+
+def test_help_description_names_every_command():
+    from ultrafine.runtime.cli import build_parser
+
+    (commands,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    assert {"run", "check", "blocks", "graph", "bench", "reproduce", "view", "inspect"} <= set(
+        commands.choices
+    )
+    result = ultrafine("--help")
+    assert result.returncode == 0
+    description = " ".join(result.stdout.split("\n\n")[1].split())  # the paragraph after usage
+    for name in commands.choices:
+        assert re.search(rf"\b{re.escape(name)}\b", description), (name, description)
+
+
+def test_inspect_knows_mcap_recordings(tmp_path):
+    assert ".mcap" in ultrafine("inspect", "--help").stdout
+    unknown = tmp_path / "capture.xyz"
+    unknown.write_bytes(b"not events")
+    result = ultrafine("inspect", str(unknown))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    (line,) = result.stderr.splitlines()
+    assert f"{unknown}: unknown file format '.xyz' (known: " in line
+    assert ".raw" in line and ".aedat4" in line and line.endswith(", .mcap)")
+
+
+def test_results_folder_is_the_last_line_of_stdout_after_the_table(tmp_path, repo):
+    out = tmp_path / "run"
+    graph = str(repo / "graphs/demo-one-process.yaml")
+    result = ultrafine("run", graph, "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[-1] == f"results in {out}"
+    assert any("median ms" in line for line in lines[:-1])  # the table came first
+    assert "results in" not in result.stderr
+    quiet = ultrafine("run", graph, "--out", str(out), "--quiet")
+    assert quiet.returncode == 0 and quiet.stdout == f"results in {out}\n"
