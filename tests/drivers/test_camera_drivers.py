@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from event_fixtures import EVENTS, need
 
 from ultrafine.blocks.io.aedat4 import open_aedat4
 from ultrafine.drivers.camera_errors import CameraError, CameraSdkMissing
@@ -15,14 +16,12 @@ from ultrafine.drivers.camera_settings import CameraSettings
 from ultrafine.drivers.inivation_camera import InivationCamera
 from ultrafine.drivers.prophesee_camera import PropheseeCamera
 
-DVX = Path(__file__).resolve().parents[2].parent / "shared/fixtures/events/dvxplorer_sample.aedat4"
+DVX = EVENTS / "dvxplorer_sample.aedat4"
 
 
 def need_dvx() -> Path:
     pytest.importorskip("dv_processing")
-    if not DVX.exists():
-        pytest.skip("fixture dvxplorer_sample.aedat4 not present")
-    return DVX
+    return need(DVX)
 
 
 def test_inivation_driver_reads_a_recording_through_dv_processing():

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from event_fixtures import EVENTS, need
 
 from ultrafine.blocks.io.aedat4 import open_aedat4
 from ultrafine.blocks.io.camera_source import CameraSource
@@ -18,16 +19,14 @@ from ultrafine.runtime.loader import load_graph
 from ultrafine.runtime.params import ParamError
 from ultrafine.runtime.runner import run_graph
 
-DVX = Path(__file__).resolve().parents[2].parent / "shared/fixtures/events/dvxplorer_sample.aedat4"
+DVX = EVENTS / "dvxplorer_sample.aedat4"
 SPAN_US = 589_917  # first to last event of the recording
 
 
 @pytest.fixture
 def dvx() -> Path:
     pytest.importorskip("dv_processing")
-    if not DVX.exists():
-        pytest.skip("fixture dvxplorer_sample.aedat4 not present")
-    return DVX
+    return need(DVX)
 
 
 def test_packets_tile_graph_time_and_carry_every_event(dvx):

@@ -11,9 +11,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from event_fixtures import EVENTS as FIXTURES
+from event_fixtures import need
 
 CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
-FIXTURES = Path(__file__).resolve().parents[2].parent / "shared" / "fixtures" / "events"
 DURATION = "duration_s=4"
 
 
@@ -117,14 +118,13 @@ def test_without_truth_it_still_writes_the_trajectory(repo, tmp_path, recorded):
     assert len(rows) == 34 and all(math.isnan(float(r["true_x_px"])) for r in rows)
 
 
-@pytest.mark.skipif(not FIXTURES.is_dir(), reason="no shared event fixtures")
 @pytest.mark.parametrize("name", ["evt3_pedestrians_head.raw", "evt3_gen41_sample.raw"])
 def test_a_recording_that_is_not_a_star_field_runs_to_its_end(repo, tmp_path, name):
     m, rows = run(
         repo,
         "replay-open-loop.yaml",
         tmp_path / "r",
-        f"events={FIXTURES / name}",
+        f"events={need(FIXTURES / name)}",
         "window_ms=5",
         "skip_s=0",
     )
@@ -142,7 +142,7 @@ def test_bad_paths_are_graph_errors_naming_the_file(repo, tmp_path):
     (tmp_path / "t.csv").write_text("time,x,y\n")
     (tmp_path / "e.raw").write_bytes(
         (FIXTURES / "evt3_pedestrians_head.raw").read_bytes()
-        if FIXTURES.is_dir()
+        if (FIXTURES / "evt3_pedestrians_head.raw").exists()
         else b"% evt 3.0\n"
     )
     bad = ultrafine(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pytest
+from event_fixtures import EVENTS, need
 
 from ultrafine.blocks.io import evt3
 from ultrafine.blocks.io.reader import read_all
@@ -22,8 +22,8 @@ def test_synthetic_stream_round_trips(tmp_path):
 
 
 def test_bench_decode_quick(tmp_path, capsys):
-    if not bench_decode.REAL.exists():
-        pytest.skip("fixture not present")
+    need(EVENTS / bench_decode.REAL.name)
+    need(bench_decode.REAL)  # the file the bench reads (the same one, unless overridden)
     out = tmp_path / "b.json"
     assert cli_main(["bench", "decode", "--quick", "--json", str(out)]) == 0
     text = capsys.readouterr().out

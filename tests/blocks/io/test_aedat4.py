@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from event_fixtures import EVENTS as FIXTURES
+from event_fixtures import need
 
 from ultrafine.blocks.io.aedat4 import Aedat4Reader, open_aedat4
 from ultrafine.blocks.io.errors import EventFileError
@@ -24,17 +26,10 @@ from aedat4_build import (  # noqa: E402
 )
 from aedat4_build import random_events as events  # noqa: E402
 
-FIXTURES = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "events"
 DVX = FIXTURES / "dvxplorer_sample.aedat4"
 # dv-processing 2.0.4's MonoCameraRecording gives these for the DVXplorer file (the
 # event-for-event comparison is in test_aedat4_dv.py)
 DVX_COUNT, DVX_FIRST = 111_954, [(154, 204, 0, 1605537493718345), (149, 206, 0, 1605537493718348)]
-
-
-def need(path: Path) -> Path:
-    if not path.exists():
-        pytest.skip(f"fixture {path.name} not present")
-    return path
 
 
 def read(path, chunk_events: int = 1 << 20) -> np.ndarray:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from event_fixtures import EVENTS, need
 
 from ultrafine.blocks.io.aedat4 import open_aedat4
 
@@ -15,7 +16,7 @@ pytest.importorskip("lz4")
 from aedat4_build import build  # noqa: E402
 from aedat4_build import random_events as events  # noqa: E402
 
-DVX = Path(__file__).resolve().parents[3].parent / "shared/fixtures/events/dvxplorer_sample.aedat4"
+DVX = EVENTS / "dvxplorer_sample.aedat4"
 
 
 def dv_events(path: Path) -> tuple[np.ndarray, tuple[int, int]]:
@@ -40,9 +41,7 @@ def assert_same(path: Path) -> int:
 
 
 def test_dvxplorer_recording_matches_dv_processing():
-    if not DVX.exists():
-        pytest.skip("fixture dvxplorer_sample.aedat4 not present")
-    assert assert_same(DVX) == 111_954
+    assert assert_same(need(DVX)) == 111_954
 
 
 @pytest.mark.parametrize("compression", ["none", "LZ4", "ZSTD"])

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from event_fixtures import EVENTS as FIXTURES
+from event_fixtures import need
 
 from ultrafine.blocks.io.event_file_source import EventFileSource
 from ultrafine.blocks.io.reader import read_all
@@ -15,10 +15,8 @@ from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 
-FIXTURES = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "events"
 PEDESTRIANS = FIXTURES / "evt3_pedestrians_head.raw"
 GEN41 = FIXTURES / "evt3_gen41_sample.raw"
-needs_fixtures = pytest.mark.skipif(not FIXTURES.is_dir(), reason="no shared event fixtures")
 
 
 def play(params, until_us=None, limit=100_000):
@@ -53,10 +51,9 @@ def synthetic(path, t0_us, span_us, n=20_000, seed=0):
     return ev
 
 
-@needs_fixtures
 @pytest.mark.parametrize("chunk_bytes", [64, 4096, 1 << 20])
 def test_plays_a_real_recording_from_graph_time_zero(chunk_bytes):
-    ref = read_all(GEN41)
+    ref = read_all(need(GEN41))
     h, packets = play({"path": str(GEN41), "chunk_bytes": chunk_bytes, "packet_hz": 1000.0})
     assert h.context.stop_requested  # it stopped the graph at the end of the file
     offset = h.metrics["source_t_offset_us"]
@@ -75,9 +72,8 @@ def test_plays_a_real_recording_from_graph_time_zero(chunk_bytes):
     assert packets[-1].t_end_us > got["t"][-1]
 
 
-@needs_fixtures
 def test_start_and_end_are_file_times():
-    ref = read_all(PEDESTRIANS)
+    ref = read_all(need(PEDESTRIANS))
     h, packets = play({"path": str(PEDESTRIANS), "start_s": 5.85, "end_s": 5.87})
     got = events_of(packets)
     inside = ref[(ref["t"] >= 5_850_000) & (ref["t"] < 5_870_000)]

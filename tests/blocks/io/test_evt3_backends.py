@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from event_fixtures import EVENTS as FIXTURES
+from event_fixtures import need
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,7 +22,6 @@ from ultrafine.blocks.io.raw_header import read_raw_header
 
 pytest.importorskip("numba")
 
-FIXTURES = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "events"
 LOOP_US = 1 << 24
 KNOWN_TYPES = [0x0, 0x2, 0x3, 0x4, 0x5, 0x6, 0x7, 0x8, 0xA, 0xE, 0xF]
 
@@ -64,9 +65,7 @@ def body_of(path: Path) -> bytes:
 
 @pytest.mark.parametrize("name", ["evt3_pedestrians_head.raw", "evt3_gen41_sample.raw"])
 def test_real_recordings_whole_and_random_chunks(name):
-    path = FIXTURES / name
-    if not path.exists():
-        pytest.skip(f"fixture {name} not present")
+    path = need(FIXTURES / name)
     data = body_of(path)
     ev = assert_same(data, width=1280, height=720)[0]
     assert len(ev) == {"evt3_pedestrians_head.raw": 5000, "evt3_gen41_sample.raw": 219_596}[name]

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from event_fixtures import EVENTS as FIXTURES
+from event_fixtures import need
 
 from ultrafine.blocks.io import EventFileError, open_events
 from ultrafine.blocks.io.evt21 import Evt21Decoder
@@ -15,14 +16,7 @@ from ultrafine.blocks.io.writers import write_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.runtime.cli import main as cli_main
 
-FIXTURES = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "events"
 DAT = FIXTURES / "ncars_obj_004397_td.dat"
-
-
-def need(path: Path) -> Path:
-    if not path.exists():
-        pytest.skip(f"fixture {path.name} not present")
-    return path
 
 
 def events(n: int, seed: int = 0, w: int = 640, h: int = 480) -> np.ndarray:

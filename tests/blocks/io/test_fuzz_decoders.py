@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from event_fixtures import EVENTS as FIXTURES
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -17,7 +18,6 @@ from ultrafine.blocks.io.reader import read_all
 from ultrafine.blocks.io.writers import write_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
 
-FIXTURES = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "events"
 FUZZ = settings(  # tools/fuzz.py sets ULTRAFINE_FUZZ_EXAMPLES for longer, seeded runs
     max_examples=int(os.environ.get("ULTRAFINE_FUZZ_EXAMPLES", "100")),
     derandomize="ULTRAFINE_FUZZ_EXAMPLES" not in os.environ,

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from event_fixtures import EVENTS as FIXTURES
+from event_fixtures import need
 
 from ultrafine.blocks.io import EventFileError, open_events
 from ultrafine.blocks.io.evt3 import Evt3Decoder
@@ -16,7 +18,6 @@ from ultrafine.blocks.io.reader import read_all
 from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.runtime.cli import main as cli_main
 
-FIXTURES = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "events"
 PEDESTRIANS = FIXTURES / "evt3_pedestrians_head.raw"
 GEN41 = FIXTURES / "evt3_gen41_sample.raw"
 EVT2 = FIXTURES / "evt2_gen3_sample.raw"
@@ -29,12 +30,6 @@ FIRST_16 = [
     (689, 302, 0, 5840587), (849, 283, 1, 5840596), (542, 275, 1, 5840600),
     (649, 305, 1, 5840605),
 ]  # fmt: skip
-
-
-def need(path: Path) -> Path:
-    if not path.exists():
-        pytest.skip(f"fixture {path.name} not present")
-    return path
 
 
 def by_time(rows) -> dict:
