@@ -42,14 +42,14 @@ class HostLinkTimeout(RuntimeError):
 class HostLink:
     """The gateway session of ``host``; ``child_mode``/``child_connect`` are for its processes."""
 
-    def __init__(self, graph: Graph, host: str, extra_connect: list[str] | None = None) -> None:
+    def __init__(self, graph: Graph, host: str) -> None:
         self.graph, self.host = graph, host
         spec = graph.hosts[host]
         self.local = free_loopback_endpoint()
         router = [spec.router] if spec.router else []
         self.transport = ZenohTransport(
             spec.listen + [self.local],
-            spec.connect + router + list(extra_connect or []),
+            spec.connect + router,
             mode=spec.mode,
             lease_ms=spec.lease_ms,
             config_file=spec.zenoh_config,  # TLS, access control (graphs/zenoh/)

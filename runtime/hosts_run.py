@@ -43,11 +43,11 @@ def run_host(
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     wall0 = time.perf_counter()
     recorder = None
+    link = HostLink(graph, host)
     if graph.record is not None and (record or graph.hosts[host].record):
         from .recording_remote import RemoteRecorder
 
-        recorder = RemoteRecorder(graph, out_dir)
-    link = HostLink(graph, host, extra_connect=recorder.endpoints if recorder else None)
+        recorder = RemoteRecorder(graph, out_dir, attach_to=link.child_connect)
     keys = cross_host_keys(graph, host)
     job = {
         **job_base(graph),
@@ -72,7 +72,12 @@ def run_host(
         state.update(t0_wall_ns=t0_wall, clock_offset_ns=offset)
         late_ms = (time.time_ns() - t0_wall) / 1e6
         how = f"joined at graph time {late_ms / 1e3:.3f} s" if late_ms > 0 else "starting"
-        print(f"ultrafine: host {host}: {how}, clock offset {offset / 1e6:.3f} ms", file=sys.stderr)
+        print(
+            f"ultrafine: host {host}: {how}, clock offset {offset / 1e6:.3f} ms, graph time 0 at "
+            f"wall {t0_wall / 1e9:.6f} s (UNIX time)",  # to line up logs with graph times
+            file=sys.stderr,
+            flush=True,
+        )
         return time.monotonic_ns() + (t0_wall - time.time_ns()), offset
 
     try:

@@ -1,9 +1,14 @@
 """Recording a multi-process graph: the supervisor subscribes to the recorded ports over zenoh.
 
-The loader publishes every recorded port of a multi-process graph (as if exposed); the
-supervisor's recorder listens on a loopback endpoint that every child connects to, so its
-subscriptions are matched before the clocks start. A message is stamped with its own
-``t_us`` (the publishing process's graph time is not on the wire).
+The loader publishes every recorded port of a multi-process graph (as if exposed). In a
+one-host run the supervisor's recorder listens on a loopback endpoint that every child
+connects to, so its subscriptions are matched before the clocks start. On a host of a
+graph with ``hosts:`` it attaches to the host's gateway as a zenoh client instead, like
+the host's processes: the gateway routes every sample to its clients, so the recording
+goes on after the link to another host drops and returns (as a peer of its own, it got
+the other host's samples over a connection learnt by gossip, which was not re-dialled
+after a long outage). A message is stamped with its own ``t_us`` (the publishing
+process's graph time is not on the wire).
 """
 
 from __future__ import annotations
@@ -20,12 +25,17 @@ from .wire import WireError
 
 
 class RemoteRecorder:
-    """A recorder fed by zenoh subscriptions; ``endpoints`` are for the children to connect."""
+    """A recorder fed by zenoh subscriptions. Without ``attach_to`` it listens on
+    ``endpoints`` for the children to connect; with it, it is a client of those endpoints
+    (a host's gateway) and ``endpoints`` is empty."""
 
-    def __init__(self, graph: Any, out_dir: Path) -> None:
-        self.endpoints = [free_loopback_endpoint()]
+    def __init__(self, graph: Any, out_dir: Path, attach_to: list[str] | None = None) -> None:
+        self.endpoints = [] if attach_to else [free_loopback_endpoint()]
         self.recorder = open_recorder(graph, out_dir)
-        self.transport = ZenohTransport(self.endpoints, [])
+        if attach_to:
+            self.transport = ZenohTransport([], list(attach_to), mode="client")
+        else:
+            self.transport = ZenohTransport(self.endpoints, [])
         for block, port in graph.record.ports:
             topic = f"{block}.{port}"
             self.transport.subscribe(topic_key(graph, block, port), self._receiver(topic))
