@@ -244,14 +244,17 @@ class ProcessEngine:
         sched.call_at(first, tick, first)
 
     # ---- running -------------------------------------------------------------------------
-    def run(self, duration_s: float | None = None) -> None:
-        """Start every block, run the loop until the end, stop every block (always)."""
+    def run(self, duration_s: float | None = None, on_started: Any = None) -> None:
+        """Start every block, run the loop until the end, stop every block (always).
+        ``on_started()`` is called once every block has started."""
         duration_s = duration_s if duration_s is not None else self.graph.duration_s
         end_us = None if duration_s is None else int(round(duration_s * 1e6))
         wall0 = time.perf_counter()
         try:
             if not self.begin():
                 return
+            if on_started is not None:
+                on_started()
             self.scheduler.run(end_us)
             self.end_graph_s = (
                 self.clock.now_s() if end_us is None else min(self.clock.now_s(), end_us / 1e6)

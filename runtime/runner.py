@@ -159,13 +159,19 @@ def _run_here(
     with _StopFlag(on_stop=engine.scheduler.request_stop) as flag:
         ticker.start()
         try:
-            engine.run()
+            engine.run(on_started=_say_running if graph.clock == "realtime" else None)
         except KeyboardInterrupt:
             engine.scheduler.stop_reason = flag.reason = "stopped by a second SIGINT"
         finally:
             if transport is not None:
                 transport.close()
     return [engine.report()], flag.reason
+
+
+def _say_running() -> None:
+    """The line a multi-process run prints once its processes run: a real-time run has
+    begun (scripts and tests wait for it rather than for a guessed time)."""
+    print("ultrafine: 1 process running", file=sys.stderr, flush=True)
 
 
 def _tick(engine: ProcessEngine, progress: ProgressLine) -> None:

@@ -16,9 +16,11 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from ultrafine.runtime.link_netns import ADDRESSES, VethPair
+from ultrafine.runtime.recording_read import RecordingError, read_messages
 
 CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
 JETSON_IP, DESKTOP_IP = ADDRESSES
@@ -154,6 +156,40 @@ def wait_for(log: Path, text: str, proc: subprocess.Popen, timeout_s: float) -> 
             raise AssertionError(f"exited {proc.returncode} before {text!r}:\n{log.read_text()}")
         time.sleep(0.05)
     raise AssertionError(f"no {text!r} within {timeout_s} s:\n{log.read_text()}")
+
+
+def graph_t0_ns(log: Path, proc: subprocess.Popen, timeout_s: float) -> int:
+    """The wall time (ns) of the host's graph time 0, from its "starting" line."""
+    wait_for(log, "graph time 0 at wall ", proc, timeout_s)
+    line = next(x for x in log.read_text().splitlines() if "graph time 0 at wall " in x)
+    return int(round(float(line.split("graph time 0 at wall ")[1].split()[0]) * 1e9))
+
+
+def wait_recorded(
+    path: Path,
+    topics: set[str],
+    until: Callable[[list], bool],
+    proc: subprocess.Popen,
+    timeout_s: float,
+    what: str,
+) -> list:
+    """Poll the live recording ``path`` (its recorder flushes every second) until
+    ``until(messages of topics)`` holds; return those messages. Waits for what the run did,
+    not for a fixed time: a loaded machine only makes it take longer."""
+    deadline = time.monotonic() + timeout_s
+    got: list = []
+    while time.monotonic() < deadline:
+        if path.exists():
+            try:
+                got = list(read_messages(path, topics))
+            except RecordingError:
+                got = []  # caught mid-write before the first chunk: try again
+            if until(got):
+                return got
+        if proc.poll() is not None:
+            raise AssertionError(f"the run exited {proc.returncode} before {what}")
+        time.sleep(0.2)
+    raise AssertionError(f"not {what} within {timeout_s} s ({len(got)} messages recorded)")
 
 
 def kill_host(hosts: TwoHosts, host: str, proc: subprocess.Popen) -> None:

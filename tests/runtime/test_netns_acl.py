@@ -14,19 +14,20 @@ commands arrive and the loop runs.
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 
 import pytest
 from certs import have_openssl, make_certs, template
-from netns import TwoHosts, stop, wait_for
+from netns import TwoHosts, stop, wait_for, wait_recorded
 
 import ultrafine.blocks.messages.stage  # noqa: F401 - registers the stage messages for decode
 from ultrafine.runtime.recording_read import read_messages
 from ultrafine.runtime.wire import decode
 
 pytestmark = pytest.mark.slow
-DURATION_S, FOREIGN_UM = 7.0, 450.0  # the stage's travel is +-500 um
+LONG_S, FOREIGN_UM = 300.0, 450.0  # graph time asked for (the run is stopped); travel +-500 um
 
 #: Publishes far-off stage commands (t_us in the future: never stale) from two sessions.
 INTRUDER = """
@@ -85,14 +86,17 @@ def test_foreign_sessions_cannot_drive_the_stage_over_tls(hosts, repo, tmp_path)
     procs = {}
     for host in ("jetson", "desktop"):
         args = ["run", graph, "--host", host, "--out", str(tmp_path / host), "--quiet",
-                "--set", f"duration_s={DURATION_S}", "--set", "can_interface=virtual",
+                "--set", f"duration_s={LONG_S}", "--set", "can_interface=virtual",
                 "--set", "simulate_drive=true", "--set", f"can_channel=uf-acl-{tmp_path.name}",
                 *hosts.sets()]  # fmt: skip
         if host == "jetson":
             args += ["--record", "stage.state", "--record", "pid.command"]
         procs[host] = hosts.start(host, args, tmp_path / f"{host}.log")
+    rec = tmp_path / "jetson" / "recording.mcap"
     try:
-        wait_for(tmp_path / "jetson.log", "processes running", procs["jetson"], 60)
+        wait_for(tmp_path / "jetson.log", "processes running", procs["jetson"], 120)
+        wait_recorded(rec, {"pid.command"}, lambda m: len(m) >= 5, procs["jetson"], 120,
+                      "the loop commanding the stage")  # fmt: skip
         gateways = {"jetson": f"tls/{hosts.ip['jetson']}:7447",
                     "desktop": f"tls/{hosts.ip['desktop']}:7447"}  # fmt: skip
         client = {cn: str(template(tmp_path, "client.json5", cn)) for cn in ("desktop", "intruder")}
@@ -101,11 +105,14 @@ def test_foreign_sessions_cannot_drive_the_stage_over_tls(hosts, repo, tmp_path)
         intruder = subprocess.run(
             hosts.prefix("desktop") + [sys.executable, "-c", INTRUDER,
              "ultrafine/desktop-jetson/pid/command", str(FOREIGN_UM), json.dumps(sessions)],
-            capture_output=True, text=True, timeout=40,
+            capture_output=True, text=True, timeout=120,
         )  # fmt: skip
         assert intruder.returncode == 0, intruder.stderr
+        n = len(list(read_messages(rec, {"pid.command"})))
+        wait_recorded(rec, {"pid.command"}, lambda m: len(m) >= max(n + 10, 20), procs["jetson"],
+                      120, "the loop commanding the stage after the intruders")  # fmt: skip
         for host, proc in procs.items():
-            assert proc.wait(timeout=60) == 0, (tmp_path / f"{host}.log").read_text()
+            assert stop(proc, signal.SIGINT, 30) == 0, (tmp_path / f"{host}.log").read_text()
     finally:
         for proc in procs.values():
             stop(proc)
@@ -119,7 +126,7 @@ def test_foreign_sessions_cannot_drive_the_stage_over_tls(hosts, repo, tmp_path)
     states = [decode(m.data) for m in read_messages(rec, {"stage.state"})]
     edge = run["edges"]["pid.command -> stage.command"]
     taken = edge["delivered"] + edge["stale"] + edge["superseded"]
-    received = run["links"]["pid.command @ stage"]["received"]  # every sample on the key
+    received = run["links"].get("pid.command @ stage", {}).get("received", 0)  # on the key
     reach = max(abs(s.x_um) for s in states)
     asked = max(abs(c.x_um) for c in cmds)  # the PID's farthest target
     print(f"\nTLS + ACL: {len(cmds)} PID commands, stage edge {edge}, stage reach {reach:.1f} um "
@@ -127,7 +134,10 @@ def test_foreign_sessions_cannot_drive_the_stage_over_tls(hosts, repo, tmp_path)
           f"foreign sessions {seen}")  # fmt: skip
     assert len(cmds) >= 20, "the PID's commands did not flow"
     assert len(recorded) == len(cmds), "foreign commands reached the Jetson's processes"
-    assert edge["delivered"] >= 0.6 * len(cmds), "the PID's commands did not reach the stage"
+    # every PID command reached the stage's input (delivered, or superseded by a newer one
+    # or stale on a loaded machine: both counted); the last few may be in flight at the stop
+    assert taken >= 0.9 * len(cmds), "the PID's commands did not reach the stage"
+    assert edge["delivered"] > 0
     assert taken <= len(cmds), f"the stage's input took {taken} commands, the PID sent {len(cmds)}"
     assert received <= len(cmds), f"the stage's process got {received}, the PID sent {len(cmds)}"
     assert reach < min(asked + 25.0, FOREIGN_UM / 2), f"the stage went to {reach:.1f} um"

@@ -8,11 +8,16 @@ peer is a clear timeout; a dropped link is re-dialled and data flows again.
 from __future__ import annotations
 
 import json
+import math
 import time
 
 import pytest
 from netns import TWO_HOSTS_GRAPH as GRAPH
 from netns import TwoHosts, stop, wait_for
+
+import ultrafine.runtime.messages  # noqa: F401 - registers Scalar for decode
+from ultrafine.runtime.recording_read import read_messages
+from ultrafine.runtime.wire import decode
 
 
 @pytest.fixture
@@ -64,12 +69,16 @@ def test_split_over_two_hosts_gives_the_one_process_metrics(hosts, graph, tmp_pa
     assert split["out_count"] == sent  # every sample crossed the link
     # real time on a shared machine: a stalled tick is skipped and counted (cycle_slips)
     slips = runs["jetson"]["blocks"]["source"]["cycle_slips"]
-    assert ref["out_count"] == 400 and sent + slips <= 400 and sent >= 300
-    if sent == 400:
+    assert ref["out_count"] == 400 and sent + slips <= 400 and sent > 0
+    if sent == 400:  # every tick on time: the very numbers of the one-process run
         for key in ("out_mean", "out_rms", "out_min", "out_max"):
             assert split[key] == pytest.approx(ref[key], rel=1e-9), key
-    else:
-        assert split["out_rms"] == pytest.approx(ref["out_rms"], rel=0.05)
+    # whatever the load: the statistics are those of exactly the samples recorded
+    values = [decode(m.data).value for m in read_messages(tmp_path / "desktop" / "recording.mcap")]
+    assert len(values) == sent
+    assert split["out_mean"] == pytest.approx(sum(values) / sent, rel=1e-9)
+    assert split["out_rms"] == pytest.approx(math.sqrt(sum(v * v for v in values) / sent), rel=1e-9)
+    assert (split["out_min"], split["out_max"]) == (min(values), max(values))
     link = runs["desktop"]["links"]["gain.out @ desktop"]
     assert link["received"] == sent and link["lost"] == 0
     assert 0 < link["p50_ms"] < 50, link

@@ -10,10 +10,11 @@ netem; the measured figures are printed (pytest -s).
 from __future__ import annotations
 
 import json
+import signal
 import time
 
 import pytest
-from netns import TWO_HOSTS_GRAPH, TwoHosts, stop, wait_for
+from netns import TWO_HOSTS_GRAPH, TwoHosts, graph_t0_ns, stop, wait_recorded
 
 import ultrafine.blocks.messages  # noqa: F401 - registers the message types for decode
 from ultrafine.runtime.recording_read import read_messages
@@ -23,7 +24,9 @@ FRESH = TWO_HOSTS_GRAPH.replace(
     "- {from: gain.out, to: stats.inp}",
     "- {from: gain.out, to: stats.inp, policy: latest, max_age_ms: 50}",
 )
-DURATION_S = 7.0
+LONG_S = 300.0  # graph time asked for: each run is stopped once it has shown what is tested
+RATE_HZ = 200.0  # the jetson's source
+TOPIC = {"gain.out"}
 
 
 @pytest.fixture
@@ -35,35 +38,54 @@ def hosts():
     h.close()
 
 
+def _gaps_s(times_us: list[int], start_us: float, end_us: float) -> float:
+    """The longest stretch of [start, end] without a sample."""
+    inside = [start_us] + sorted(t for t in times_us if start_us < t < end_us) + [end_us]
+    return max(b - a for a, b in zip(inside, inside[1:], strict=False)) / 1e6
+
+
 def _run_with_outage(hosts, tmp_path, lease_ms: int, outage_s: float, netem=None) -> dict:
+    """Both hosts run the graph (each recording gain.out); once the desktop has recorded a
+    second of samples the link goes down for ``outage_s`` and comes back; once the desktop
+    has recorded 3 s of graph time after that, both are stopped with SIGINT."""
     graph = tmp_path / "fresh.yaml"
     graph.write_text(FRESH)
-    sets = hosts.sets() + ["--set", f"duration_s={DURATION_S}", "--set", f"lease_ms={lease_ms}"]
+    sets = hosts.sets() + ["--set", f"duration_s={LONG_S}", "--set", f"lease_ms={lease_ms}"]
     procs = {}
     for host in ("jetson", "desktop"):
-        args = ["run", str(graph), "--host", host, "--out", str(tmp_path / host), "--quiet"]
+        args = ["run", str(graph), "--host", host, "--out", str(tmp_path / host), "--quiet",
+                "--record", "gain.out"]  # fmt: skip
         procs[host] = hosts.start(host, args + sets, tmp_path / f"{host}.log")
+    rec = tmp_path / "desktop" / "recording.mcap"
     try:
-        t_run = wait_for(tmp_path / "desktop.log", "processes running", procs["desktop"], 60)
+        t0 = graph_t0_ns(tmp_path / "desktop.log", procs["desktop"], 120)
         if netem:
             why = hosts.netem(netem)
             if why:
                 pytest.skip(f"tc netem is not available here: {why}")
-        time.sleep(max(0.0, t_run + 2.0 - time.time()))
+        wait_recorded(rec, TOPIC, lambda m: len(m) >= RATE_HZ, procs["desktop"], 120,
+                      "a second of samples recorded")  # fmt: skip
         down = time.time_ns()
         hosts.link(False)
-        time.sleep(outage_s)
+        time.sleep(outage_s)  # the fault itself: a set time without the link
         hosts.link(True)
         up = time.time_ns()
+        up_us = (up - t0) / 1e3
+        wait_recorded(rec, TOPIC, lambda m: bool(m) and m[-1].log_time_us > up_us + 3e6,
+                      procs["desktop"], 120, "samples 3 s after the link returned")  # fmt: skip
         for host, proc in procs.items():
-            assert proc.wait(timeout=60) == 0, (tmp_path / f"{host}.log").read_text()
+            assert stop(proc, signal.SIGINT, 30) == 0, (tmp_path / f"{host}.log").read_text()
     finally:
         for proc in procs.values():
             stop(proc)
     runs = {h: json.loads((tmp_path / h / "run.json").read_text()) for h in procs}
-    t0 = runs["desktop"]["t0_wall_ns"]
-    recorded = [m.log_time_us for m in read_messages(tmp_path / "desktop" / "recording.mcap")]
-    return {"runs": runs, "down_us": (down - t0) / 1e3, "up_us": (up - t0) / 1e3, "t": recorded}
+    assert all(r["status"] == "stopped" for r in runs.values())
+    assert abs(runs["desktop"]["t0_wall_ns"] - t0) < 10_000  # the log line has us
+    ran = [m.log_time_us for m in read_messages(tmp_path / "jetson" / "recording.mcap", TOPIC)]
+    recorded = [m.log_time_us for m in read_messages(rec, TOPIC)]
+    down_us = (down - t0) / 1e3
+    return {"runs": runs, "down_us": down_us, "up_us": up_us, "t": recorded,
+            "jetson_gap_s": _gaps_s(ran, down_us, up_us + 1e6)}  # fmt: skip
 
 
 def test_a_short_outage_delivers_late_and_the_stale_samples_are_dropped(hosts, tmp_path):
@@ -73,8 +95,9 @@ def test_a_short_outage_delivers_late_and_the_stale_samples_are_dropped(hosts, t
     link = desktop["links"]["gain.out @ desktop"]
     print(f"\nshort outage: stale {edge['stale']}, superseded {edge['superseded']}, delivered "
           f"{edge['delivered']}, lost {link['lost']}, worst latency {link['max_ms']:.0f} ms, "
-          f"jetson ticks skipped {jetson['blocks']['source']['cycle_slips']}")  # fmt: skip
-    assert jetson["blocks"]["source"]["calls"] >= 0.9 * 200 * DURATION_S  # ran on
+          f"jetson ticks skipped {jetson['blocks']['source']['cycle_slips']}, its longest gap "
+          f"during the outage {r['jetson_gap_s'] * 1e3:.0f} ms")  # fmt: skip
+    assert r["jetson_gap_s"] < 1.0, "the jetson's loop stalled while the link was down"
     # ~1 s at 200 Hz came at once, late: superseded by the newest or stale, both counted
     assert edge["stale"] + edge["superseded"] >= 100
     assert link["max_ms"] >= 500
@@ -93,8 +116,9 @@ def test_a_long_outage_ends_the_session_and_zenoh_redials(hosts, tmp_path):
     # the session's end stalls the jetson's gateway briefly (measured: up to ~0.2 s of
     # 5 ms ticks skipped, docs/deployment.md): the loop runs on, it does not stop
     source = jetson["blocks"]["source"]
-    print(f"\njetson source: {source['calls']} ticks, {source['cycle_slips']} skipped")
-    assert source["calls"] >= 0.9 * 200 * DURATION_S
+    print(f"\njetson source: {source['calls']} ticks, {source['cycle_slips']} skipped, its "
+          f"longest gap during the outage {r['jetson_gap_s'] * 1e3:.0f} ms")  # fmt: skip
+    assert r["jetson_gap_s"] < 1.0, "the jetson's loop stalled while the session ended"
     assert link["lost"] >= 200  # published while no session carried them
     resumed = [t for t in r["t"] if t > r["up_us"]]
     assert resumed, "samples never flowed again"

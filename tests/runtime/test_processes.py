@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -12,11 +13,27 @@ import time
 
 import pytest
 
+import ultrafine.runtime.messages  # noqa: F401 - registers Scalar for decode
+from ultrafine.runtime.recording_read import read_messages
+from ultrafine.runtime.wire import decode
+
 CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
 
 
 def ultrafine(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
     return subprocess.run(CLI + list(args), capture_output=True, text=True, timeout=timeout)
+
+
+def stats_of(values: list[float]) -> dict[str, float]:
+    """What SignalStats (prefix out) reports for ``values``."""
+    n = len(values)
+    return {
+        "out_count": n,
+        "out_mean": sum(values) / n,
+        "out_min": min(values),
+        "out_max": max(values),
+        "out_rms": math.sqrt(sum(v * v for v in values) / n),
+    }
 
 
 def test_split_graph_gives_the_metrics_of_the_one_process_graph(tmp_path, repo):
@@ -25,23 +42,28 @@ def test_split_graph_gives_the_metrics_of_the_one_process_graph(tmp_path, repo):
     assert r1.returncode == 0, r1.stderr
     m1 = json.loads((one / "metrics.json").read_text())
     assert m1["out_count"] == 400
-    for attempt in range(3):  # a loaded machine may make the real-time source skip ticks
-        two = tmp_path / f"two-{attempt}"
-        r2 = ultrafine(
-            "run", str(repo / "graphs/demo-two-process.yaml"), "--out", str(two), "--quiet"
-        )
-        assert r2.returncode == 0, r2.stderr
-        m2 = json.loads((two / "metrics.json").read_text())
-        run = json.loads((two / "run.json").read_text())
-        assert {b["process"] for b in run["blocks"].values()} == {"ground", "payload"}
-        ticks = run["blocks"]["source"]["calls"]
-        delivered = run["edges"]["source.out -> gain.inp"]["delivered"]
-        # whatever the load, nothing the source sent is lost between the processes
-        assert delivered == ticks and m2["out_count"] == ticks
-        if run["blocks"]["source"]["cycle_slips"] == 0:
-            assert ticks == 400 and m1 == m2  # every tick on time: the very same numbers
-            return
-    pytest.fail(f"the real-time source slipped ticks in 3 runs (last: {ticks} of 400)")
+    two = tmp_path / "two"
+    r2 = ultrafine("run", str(repo / "graphs/demo-two-process.yaml"), "--out", str(two), "--quiet",
+                   "--record", "source.out", "--record", "gain.out")  # fmt: skip
+    assert r2.returncode == 0, r2.stderr
+    m2 = json.loads((two / "metrics.json").read_text())
+    run = json.loads((two / "run.json").read_text())
+    assert {b["process"] for b in run["blocks"].values()} == {"ground", "payload"}
+    ticks, slips = run["blocks"]["source"]["calls"], run["blocks"]["source"]["cycle_slips"]
+    delivered = run["edges"]["source.out -> gain.inp"]["delivered"]
+    # whatever the load, nothing the source sent is lost between the processes
+    assert delivered == ticks and m2["out_count"] == ticks
+    got = {"source.out": {}, "gain.out": {}}
+    for m in read_messages(two / "recording.mcap"):
+        got[m.topic][m.log_time_us] = decode(m.data).value
+    assert got["gain.out"].keys() == got["source.out"].keys() and len(got["gain.out"]) == ticks
+    assert all(got["gain.out"][t] == 2.5 * v for t, v in got["source.out"].items())
+    # the statistics process computed exactly what its input held
+    want = stats_of([got["gain.out"][t] for t in sorted(got["gain.out"])])
+    assert {k: m2[k] for k in want} == pytest.approx(want, rel=1e-12)
+    print(f"\ntwo processes: {ticks} ticks, {slips} skipped on this machine")
+    if slips == 0:  # every tick on time (an idle machine): the very same numbers
+        assert ticks == 400 and m1 == m2
 
 
 def _start(args: list[str], tmp_path) -> subprocess.Popen:
@@ -85,7 +107,8 @@ def test_signal_stops_every_process_and_keeps_results(tmp_path, repo, sig):
     run = json.loads((out / "run.json").read_text())
     assert run["status"] == "stopped"
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["out_count"] >= 100  # 1 s at 200 Hz ran: stopped and flushed
+    ticks = run["blocks"]["source"]["calls"]
+    assert ticks > 0 and metrics["out_count"] == ticks  # what ran was kept and flushed
 
 
 def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float) -> None:
@@ -122,14 +145,21 @@ def test_single_process_realtime_run_stops_on_sigint(tmp_path, repo):
         ["run", str(graph), "--set", "duration_s=60", "--out", str(out), "--quiet"], tmp_path
     )
     try:
-        time.sleep(2.0)
+        _wait_for_line(proc, "1 process running", timeout_s=60)  # started, however loaded
+        time.sleep(0.5)
+        t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=10)
+        proc.wait(timeout=30)
+        stop_s = time.monotonic() - t0
     finally:
         proc.kill()
     assert proc.returncode == 0
-    assert json.loads((out / "run.json").read_text())["status"] == "stopped"
-    assert json.loads((out / "metrics.json").read_text())["out_count"] >= 20
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "stopped" and 0 < run["graph_time_s"] < 60
+    print(f"\nstopped {stop_s:.2f} s after SIGINT, at graph time {run['graph_time_s']:.2f} s")
+    ticks = run["blocks"]["source"]["calls"]
+    # what ran until the signal was kept: every tick the source made reached the statistics
+    assert ticks > 0 and json.loads((out / "metrics.json").read_text())["out_count"] == ticks
 
 
 def test_a_child_that_dies_is_reported_by_name(tmp_path):
