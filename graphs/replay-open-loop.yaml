@@ -6,7 +6,7 @@
 name: replay-open-loop
 clock: virtual
 vars:
-  events: {default: null, doc: "event file to play (Prophesee RAW EVT 3.0/2.0, ...)"}
+  events: {default: null, required: true, doc: "event file to play (Prophesee RAW EVT 3.0/2.0, ...)"}
   truth: {default: null, doc: "ground-truth CSV t_us,x_px,y_px (empty: none)"}
   window_ms: {default: 100.0, doc: "batch window (the paper: 100 ms)"}
   latency_ms: {default: 0.0, min: 0, doc: "sensor latency calibration (our simulator: 35 ms)"}

@@ -9,14 +9,18 @@ from typing import Any
 
 @dataclasses.dataclass
 class Problem:
-    """One validation error, located in the graph file."""
+    """One validation error, located in the graph file (``line`` 0: the whole file)."""
 
     path: str
     line: int
     message: str
 
-    def __str__(self) -> str:
-        return f"{self.path}:{self.line}: {self.message}"
+    def __str__(self) -> str:  # line 0: the file as a whole (it cannot be read, say)
+        return (
+            f"{self.path}:{self.line}: {self.message}"
+            if self.line
+            else f"{self.path}: {self.message}"
+        )
 
 
 class GraphError(Exception):

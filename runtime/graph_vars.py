@@ -6,9 +6,10 @@ import re
 from typing import Any
 
 from .graph_problems import suggest
+from .params import given
 from .yamlsrc import LineDict
 
-VAR_KEYS = ("default", "doc", "choices", "min", "max", "unit")
+VAR_KEYS = ("default", "doc", "choices", "min", "max", "unit", "required")
 _REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
 
@@ -21,6 +22,7 @@ def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
         ld.error(getattr(node, "start_line", 1), "vars must be a mapping of name: default")
         return values
     for name, spec in node.items():
+        before = len(ld.problems)
         if isinstance(spec, dict):
             ld.check_keys(spec, VAR_KEYS, f"var {name!r}")
             default = spec.get("default")
@@ -42,6 +44,11 @@ def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
                     node.line(name),
                     f"var {name!r} = {value} is out of range ({bound} {spec[bound]})",
                 )
+        ld.var_lines[name], ld.var_docs[name] = node.line(name), str(spec.get("doc", ""))
+        if spec.get("required") is True and not given(value):
+            need_var(ld, name)
+        if len(ld.problems) > before:  # reported here: not again for the params it feeds
+            ld.bad_vars.add(name)
         values[name] = value
     for name in overrides:
         if name not in values:
@@ -50,6 +57,25 @@ def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
                 f"--set {name}: the graph has no var {name!r}{suggest(name, values)}",
             )
     return values
+
+
+def need_var(ld, name: str, feeds: str = "") -> None:
+    """Report a var that must be given and is not (once per var), with how to give it."""
+    if name in ld.bad_vars:
+        return
+    doc = ld.var_docs.get(name, "")
+    ld.error(
+        ld.var_lines.get(name, 1),
+        f"var {name!r} must be given{feeds}: set it with --set {name}=VALUE"
+        + (f" -- {doc}" if doc else ""),
+    )
+    ld.bad_vars.add(name)
+
+
+def var_of(raw: Any) -> str | None:
+    """The var a parameter's raw value is, when it is exactly ``"${name}"``."""
+    whole = _REF.fullmatch(raw) if isinstance(raw, str) else None
+    return whole.group(1) if whole else None
 
 
 def _check_spec(ld, name: str, spec: dict, line: int) -> None:

@@ -31,9 +31,9 @@ from .graph_edges import load_edges, resolve_outputs
 from .graph_hosts import load_hosts
 from .graph_problems import GraphError, Problem, suggest
 from .graph_record import load_record
-from .graph_vars import load_vars, substitute
+from .graph_vars import load_vars, need_var, substitute, var_of
 from .graphcheck import algebraic_loops
-from .params import ParamError
+from .params import ParamError, given
 from .yamlsrc import LineDict, LineList, YamlError, load
 
 TOP_KEYS = (
@@ -61,6 +61,9 @@ class _Loader:
         self.broken: set[str] = set()  # blocks whose type could not be resolved
         self.wired_inputs: set[tuple[str, str]] = set()
         self.host_lines: dict[str, int] = {}  # block -> line of its host: key
+        self.var_lines: dict[str, int] = {}  # var -> line of its declaration
+        self.var_docs: dict[str, str] = {}
+        self.bad_vars: set[str] = set()  # vars already reported: not again per param
 
     def error(self, line: int, message: str) -> None:
         self.problems.append(Problem(str(self.path), line, message))
@@ -111,8 +114,10 @@ class _Loader:
                 raw = LineDict()
             params_line = item.line("params")
             params = substitute(self, dict(raw), values, params_line)
-            params.update(param_overrides.pop(name, {}))
-            resolved = self.check_params(name, cls, params, raw, params_line)
+            overridden = param_overrides.pop(name, {})
+            params.update(overridden)
+            fed = {k: var_of(v) for k, v in raw.items() if k not in overridden and var_of(v)}
+            resolved = self.check_params(name, cls, params, raw, params_line, fed)
             host = item.get("host")
             if host is not None and (not isinstance(host, str) or not host.isidentifier()):
                 self.error(item.line("host"), f"block {name!r}: host must be an identifier")
@@ -132,8 +137,13 @@ class _Loader:
                 )
         return blocks
 
-    def check_params(self, block: str, cls: Any, params: dict, raw: Any, line: int) -> dict:
+    def check_params(
+        self, block: str, cls: Any, params: dict, raw: Any, line: int, fed: dict | None = None
+    ) -> dict:
+        """Coerce and check ``params``; ``fed`` maps params to the var they are exactly
+        (an error in the var is reported once, at the var, not again here)."""
         values: dict[str, Any] = {}
+        fed = fed or {}
         for key, value in params.items():
             where = raw.line(key) if isinstance(raw, LineDict) and key in raw else line
             spec = cls.PARAMS.get(key)
@@ -144,17 +154,22 @@ class _Loader:
                     f"{suggest(key, cls.PARAMS)}",
                 )
                 continue
+            var = fed.get(key)
+            if var is not None and spec.required and not given(value):
+                need_var(self, var, feeds=f" (block {block!r} needs it as {key!r})")
+                continue
             try:
                 values[key] = spec.coerce(value)
             except ParamError as exc:
-                self.error(where, f"block {block!r}: parameter {key!r}: {exc}")
+                if var not in self.bad_vars:
+                    self.error(where, f"block {block!r}: parameter {key!r}: {exc}")
         for key, spec in cls.PARAMS.items():
             if key not in values and key not in params:
                 if spec.required:
                     self.error(line, f"block {block!r}: required parameter {key!r} is missing")
                 else:
                     values[key] = spec.default
-        if len(values) == len(cls.PARAMS):
+        if len(values) == len(cls.PARAMS) and not self.bad_vars & set(fed.values()):
             try:
                 cls.check_params(values)
             except ParamError as exc:

@@ -25,9 +25,10 @@ class Param:
     """One block parameter.
 
     ``type`` defaults to the type of ``default``; a ``default`` of ``REQUIRED`` makes the
-    parameter mandatory. ``min``/``max`` bound numbers (inclusive); ``gt``/``lt`` are strict
-    bounds; ``choices`` lists the allowed values. ``unit`` and ``doc`` are shown by
-    ``ultrafine blocks``.
+    parameter mandatory: the graph must give it a value that is not null or blank, and
+    ``ultrafine check`` says so before anything runs. ``min``/``max`` bound numbers
+    (inclusive); ``gt``/``lt`` are strict bounds; ``choices`` lists the allowed values.
+    ``unit`` and ``doc`` are shown by ``ultrafine blocks``.
     """
 
     default: Any = _UNSET
@@ -72,6 +73,8 @@ class Param:
         t = self.type
         if value is None and self.default is None:
             return None
+        if self.required and not given(value):
+            raise ParamError("is required and was not given (null or empty)")
         if t is float:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParamError(f"expected a number, got {_show(value)}")
@@ -130,6 +133,11 @@ class Param:
 
 
 REQUIRED = _UNSET
+
+
+def given(value: Any) -> bool:
+    """A value that says something: not null and not an empty or blank string."""
+    return value is not None and not (isinstance(value, str) and not value.strip())
 
 
 def _show(value: Any) -> str:

@@ -24,7 +24,7 @@ from ultrafine.blocks.io.truth_csv import TruthCsvReader
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket, TimeBase
 from ultrafine.blocks.messages.pointing import PointingTruth
 from ultrafine.runtime.block import Block, Output, every
-from ultrafine.runtime.params import Param, ParamError
+from ultrafine.runtime.params import REQUIRED, Param, ParamError
 
 
 def _given(path: str | None) -> bool:
@@ -45,7 +45,7 @@ class EventFileSource(Block):
     events = Output(EventPacket, doc="the events of each packet period, sorted by time")
     truth = Output(PointingTruth, doc="ground-truth samples from truth_csv (none without)")
     time_base = Output(TimeBase, doc="file time of graph time, once at the start")
-    path = Param(None, type=str, doc="event file to play (RAW EVT3/EVT2, what open_events reads)")
+    path = Param(REQUIRED, type=str, doc="event file to play (what open_events reads: RAW, ...)")
     truth_csv = Param(None, type=str, doc="ground truth t_us,x_px,y_px; empty or null: none")
     packet_hz = Param(100.0, doc="packets per graph second", unit="Hz", gt=0, max=100_000)
     speed = Param(
@@ -62,8 +62,6 @@ class EventFileSource(Block):
     def check_params(cls, v: dict) -> None:
         if v["start_s"] is not None and v["end_s"] is not None and v["end_s"] <= v["start_s"]:
             raise ParamError(f"end_s {v['end_s']} must be after start_s {v['start_s']}")
-        if not _given(v["path"]):
-            return  # a graph's default; start() says what to give
         try:  # a missing or unreadable file is a graph error, before anything runs
             open_events(v["path"]).close()
             if _given(v["truth_csv"]):
@@ -73,8 +71,6 @@ class EventFileSource(Block):
 
     def start(self) -> None:
         self._reader = self._truth = None
-        if not _given(self.path):
-            raise EventFileError("", None, "no event file given (set the source's path)")
         self._reader = open_events(self.path, self.chunk_bytes)
         self._size = (self._reader.width or 1280, self._reader.height or 720)
         self._start_us = None if self.start_s is None else int(round(self.start_s * 1e6))

@@ -136,7 +136,14 @@ def test_a_recording_that_is_not_a_star_field_runs_to_its_end(repo, tmp_path, na
 
 def test_bad_paths_are_graph_errors_naming_the_file(repo, tmp_path):
     graph = str(repo / "graphs/replay-open-loop.yaml")
-    assert ultrafine("check", graph).returncode == 0
+    bad = ultrafine("check", graph, ok=False)  # events not given: caught before anything runs
+    assert bad.returncode == 2, bad.stderr
+    line = 1 + (repo / "graphs/replay-open-loop.yaml").read_text().splitlines().index(
+        next(x for x in (repo / "graphs/replay-open-loop.yaml").read_text().splitlines()
+             if x.strip().startswith("events:"))
+    )  # fmt: skip
+    assert f"replay-open-loop.yaml:{line}: var 'events' must be given" in bad.stderr
+    assert "--set events=VALUE" in bad.stderr and bad.stderr.count("\n") == 2  # and a total
     bad = ultrafine("check", graph, "--set", f"events={tmp_path / 'none.raw'}", ok=False)
     assert bad.returncode == 2 and "none.raw: cannot open" in bad.stderr
     (tmp_path / "t.csv").write_text("time,x,y\n")

@@ -207,7 +207,7 @@ def test_all_problems_reported_at_once_sorted_by_line(tmp_path):
 def test_missing_file_is_a_clear_error(tmp_path):
     with pytest.raises(GraphError) as info:
         load_graph(tmp_path / "absent.yaml")
-    assert "absent.yaml:0: cannot read graph" in str(info.value)
+    assert str(info.value).endswith("absent.yaml: cannot read graph: No such file or directory")
 
 
 def test_user_block_by_module_path(tmp_path):
@@ -221,3 +221,45 @@ def test_virtual_time_with_timers_needs_a_duration(tmp_path):
     assert "blocks src run timers, so a virtual-time run would never end" in msg
     path = tmp_path / "g.yaml"
     assert load_graph(path, duration_s=2.0).duration_s == 2.0
+
+
+REPLAY = """\
+vars:
+  gain: {default: 2.0, min: 0}
+  events: {default: null, doc: "the file"}
+blocks:
+  - {name: src, type: EventFileSource, params: {path: "${events}"}}
+  - {name: src2, type: SineSource, params: {rate_hz: 100, amplitude: "${gain}"}}
+  - {name: gain, type: Gain, params: {k: "${gain}"}}
+connections:
+  - {from: src2.out, to: gain.inp}
+"""
+
+
+def test_a_var_that_feeds_a_required_param_must_be_given(tmp_path):
+    for sets in ({}, {"events": ""}, {"events": "  "}):
+        got = problems(tmp_path, REPLAY, overrides=sets)
+        assert got == [
+            f"{tmp_path / 'g.yaml'}:3: var 'events' must be given (block 'src' needs it as "
+            "'path'): set it with --set events=VALUE -- the file"
+        ]
+
+
+def test_a_required_var_must_be_given_even_if_nothing_needs_it(tmp_path):
+    text = GOOD.replace("  k: 2.0\n", "  k: 2.0\n  who: {default: null, required: true}\n")
+    got = problems(tmp_path, text)
+    assert got == [f"{tmp_path / 'g.yaml'}:7: var 'who' must be given: set it with --set who=VALUE"]
+    assert load_graph(tmp_path / "g.yaml", {"who": "me"}).vars["who"] == "me"
+
+
+def test_a_required_param_given_blank_is_an_error_at_the_param(tmp_path):
+    text = REPLAY.replace('path: "${events}"', 'path: ""')
+    got = problems(tmp_path, text)
+    assert got == [f"{tmp_path / 'g.yaml'}:5: block 'src': parameter 'path': is required and "
+                   "was not given (null or empty)"]  # fmt: skip
+
+
+def test_a_bad_var_is_reported_once_not_again_for_each_param_it_feeds(tmp_path):
+    (tmp_path / "e.raw").write_bytes(b"% evt 3.0\n% format EVT3;height=720;width=1280\n% end\n")
+    got = problems(tmp_path, REPLAY, overrides={"gain": -1.0, "events": str(tmp_path / "e.raw")})
+    assert got == [f"{tmp_path / 'g.yaml'}:2: var 'gain' = -1.0 is out of range (min 0)"]

@@ -129,9 +129,11 @@ def test_a_missing_file_is_a_parameter_error_naming_it(tmp_path):
 
 
 def test_no_path_says_what_to_give():
-    h = BlockHarness(EventFileSource, {}, start=False)
-    with pytest.raises(ValueError, match="no event file given"):
-        h.start()
+    with pytest.raises(ParamError, match="'path' is required"):
+        EventFileSource.resolve_params({})
+    for blank in ("", "  ", None):
+        with pytest.raises(ParamError, match="is required and was not given"):
+            EventFileSource.resolve_params({"path": blank})
 
 
 def test_a_truncated_file_fails_with_its_byte_offset(tmp_path):
