@@ -21,6 +21,7 @@ without a handler (or wired with ``hold: true``) is sampled, not reacted to.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections import deque
 from collections.abc import Callable
 from typing import Any
@@ -145,8 +146,34 @@ class BoundOutput:
             sink(msg)
 
 
+def _marks_started(start: Callable) -> Callable:
+    @functools.wraps(start)
+    def wrapped(self: Block) -> None:
+        self._ultrafine_started = True  # first: a start that fails half way is stopped too
+        start(self)
+
+    wrapped._ultrafine_wrapped = True
+    return wrapped
+
+
+def _only_after_start(stop: Callable) -> Callable:
+    @functools.wraps(stop)
+    def wrapped(self: Block) -> None:
+        if getattr(self, "_ultrafine_started", False):
+            stop(self)
+
+    wrapped._ultrafine_wrapped = True
+    return wrapped
+
+
 class Block:
-    """Base class of all blocks. Subclasses declare Input, Output and Param class attributes."""
+    """Base class of all blocks. Subclasses declare Input, Output and Param class attributes.
+
+    ``stop()`` runs only once ``start()`` has been called (even when start raised half way):
+    a block that never started has nothing to flush or close, so its ``stop`` may rely on
+    what its ``start`` set up, and a run whose first block fails to start gives one error,
+    not one more from every other block's stop.
+    """
 
     INPUTS: dict[str, Input] = {}
     OUTPUTS: dict[str, Output] = {}
@@ -181,6 +208,10 @@ class Block:
                 raise TypeError(f"{cls.__name__}.{method}: timer rate names no parameter {rate!r}")
         cls.INPUTS, cls.OUTPUTS, cls.PARAMS = inputs, outputs, params
         cls.HANDLERS, cls.TIMERS = handlers, timers
+        own = vars(cls)
+        for hook, wrap in (("start", _marks_started), ("stop", _only_after_start)):
+            if hook in own and not getattr(own[hook], "_ultrafine_wrapped", False):
+                setattr(cls, hook, wrap(own[hook]))
 
     def __init__(self, name: str, params: dict[str, Any] | None = None, *, context: Any = None):
         self.name = name
@@ -215,9 +246,11 @@ class Block:
     # ---- hooks -----------------------------------------------------------------------
     def start(self) -> None:
         """Called once before the first message or timer, at graph time 0."""
+        self._ultrafine_started = True
 
     def stop(self) -> None:
-        """Called once when the graph stops: flush and close what the block opened."""
+        """Called once when the graph stops, if ``start`` was called: flush and close what
+        the block opened."""
 
     # ---- services from the runtime ---------------------------------------------------
     def metric(self, name: str, value: float) -> None:

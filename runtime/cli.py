@@ -86,12 +86,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         outcome = run_graph(graph, out_dir, quiet=args.quiet)
     metrics = json.loads((out_dir / "metrics.json").read_text())
-    if not args.quiet:
+    if not args.quiet and not _never_ran(outcome.run):  # else the error line says it all
         from .link_stats import format_links
 
         print(summary_table(outcome.run, metrics) + format_links(outcome.run))
     print(f"results in {out_dir}")  # after the table, on its stream (with --quiet, alone)
     return outcome.exit_code
+
+
+def _never_ran(run: dict) -> bool:
+    """A failed run that stopped before any block did anything (a block's start failed)."""
+    calls = sum(b.get("calls", 0) for b in run.get("blocks", {}).values())
+    return run.get("status") == "failed" and calls == 0 and not run.get("graph_time_s")
 
 
 def cmd_check(args: argparse.Namespace) -> int:

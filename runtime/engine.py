@@ -7,6 +7,7 @@ over, never serialised). Edges from or to another process go through a transport
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -24,6 +25,9 @@ from .scheduler import RealtimeClock, Scheduler, VirtualClock
 from .seeding import block_rng
 from .stats import DurationHistogram
 from .wire import WireError, decode, encode
+
+#: set (to anything) to see the traceback of bad-input failures too, not just their message
+TRACEBACK_ENV = "ULTRAFINE_TRACEBACK"
 
 
 def topic_key(graph: Graph, block: str, port: str) -> str:
@@ -102,6 +106,7 @@ class ProcessEngine:
         self.wall_s = 0.0
         self.end_graph_s: float | None = None
         self.links: dict[str, LinkStats] = {}  # latency and losses per remote output
+        self._failed_start: str | None = None  # the block whose start() raised
         self.clock_offset_ns = 0  # remote wall clock minus ours (hosts_link's estimate)
         for name, spec in self.specs.items():
             self.blocks[name] = self._guard(
@@ -213,7 +218,11 @@ class ProcessEngine:
     def _fail(self, block: str, label: str) -> None:
         exc = sys.exc_info()[1]
         message = f"block {block!r} failed in {label}: {type(exc).__name__}: {exc}"
-        print(f"ultrafine: {message}\n{traceback.format_exc()}", file=sys.stderr, end="")
+        # bad input (a file that cannot be read, a value out of range) says what is wrong in
+        # its message: one line; anything else is a bug, shown with its traceback
+        expected = isinstance(exc, (OSError, ValueError)) and not os.environ.get(TRACEBACK_ENV)
+        trace = "" if expected else traceback.format_exc()
+        print(f"ultrafine: {message}\n{trace}", file=sys.stderr, end="")
         self.failures.append(message)
         self.scheduler.request_stop(message)
 
@@ -271,6 +280,7 @@ class ProcessEngine:
         for name, block in self.blocks.items():
             self._guard(name, "start", block.start)
             if self.failures:
+                self._failed_start = name
                 return False
         for block in self.blocks.values():
             for method in block.running_timers():
@@ -294,8 +304,14 @@ class ProcessEngine:
             return
         self._stopped = True
         self.scheduler.stop_reason = self.scheduler.stop_reason or "stopped"
-        for name, block in self.blocks.items():
-            self._guard(name, "stop", block.stop)
+        for name, block in self.blocks.items():  # those never started do nothing (Block)
+            if name == self._failed_start:  # reported by its start; it cleans up what it can
+                try:
+                    block.stop()
+                except Exception:  # noqa: BLE001 - a half-started block's stop may not work
+                    pass
+            else:
+                self._guard(name, "stop", block.stop)
         if getattr(self, "recorder", None) is not None:
             self.recorder.close()  # after stop: what blocks publish while stopping is kept
 

@@ -80,3 +80,16 @@ class StopAt(Block):
     def check(self, msg: Scalar) -> None:
         if msg.t_us >= self.at_s * 1e6:
             self.stop_graph()
+
+
+class OpensAtStart(Block):
+    """Opens ``path`` in start (a file that went away after the graph was checked, say)."""
+
+    out = Output(Scalar)
+    path = Param("missing.raw")
+
+    def start(self) -> None:
+        self._file = open(self.path, "rb")  # noqa: SIM115 - closed in stop
+
+    def stop(self) -> None:
+        self._file.close()

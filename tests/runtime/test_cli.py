@@ -198,3 +198,39 @@ def test_results_folder_is_the_last_line_of_stdout_after_the_table(tmp_path, rep
     assert "results in" not in result.stderr
     quiet = ultrafine("run", graph, "--out", str(out), "--quiet")
     assert quiet.returncode == 0 and quiet.stdout == f"results in {out}\n"
+
+
+def test_a_failed_start_is_one_line_naming_the_block_and_the_file(tmp_path, repo):
+    """The replay pipeline with a block whose start opens a file that is gone: one error
+    line, exit 1, and none from the stop() of the blocks that never started."""
+    import numpy as np
+
+    from ultrafine.blocks.io.writers import write_events
+    from ultrafine.blocks.messages.events import EVENT_DTYPE
+
+    ev = np.zeros(100, EVENT_DTYPE)
+    ev["t"] = np.arange(100) * 1000
+    write_events(tmp_path / "e.raw", ev, 1280, 720)
+    gone = tmp_path / "gone" / "log.raw"
+    graph = (
+        (repo / "graphs/replay-open-loop.yaml")
+        .read_text()
+        .replace(
+            "blocks:\n",
+            f"blocks:\n  - {{name: camera_log, type: 'tests_blocks:OpensAtStart', "
+            f"params: {{path: '{gone}'}}}}\n",
+            1,
+        )
+    )
+    (tmp_path / "g.yaml").write_text(graph)
+    out = tmp_path / "run"
+    r = ultrafine("run", str(tmp_path / "g.yaml"), "--set", f"events={tmp_path / 'e.raw'}",
+                  "--out", str(out))  # fmt: skip
+    assert r.returncode == 1
+    assert r.stderr.splitlines() == [
+        f"ultrafine: block 'camera_log' failed in start: FileNotFoundError: [Errno 2] "
+        f"No such file or directory: '{gone}'"
+    ], r.stderr
+    assert r.stdout == f"results in {out}\n"  # no table of blocks that never ran
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "failed" and len(run["problems"]) == 1
