@@ -86,7 +86,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         outcome = run_graph(graph, out_dir, quiet=args.quiet)
     metrics = json.loads((out_dir / "metrics.json").read_text())
-    if not args.quiet and not _never_ran(outcome.run):  # else the error line says it all
+    if _never_ran(outcome.run):  # no table of zeros: the errors alone (blocks' are printed)
+        for problem in outcome.run["problems"]:
+            if not problem.startswith("block "):
+                print(f"ultrafine: {problem}", file=sys.stderr)
+    elif not args.quiet:
         from .link_stats import format_links
 
         print(summary_table(outcome.run, metrics) + format_links(outcome.run))
