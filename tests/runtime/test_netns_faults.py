@@ -65,13 +65,15 @@ def test_killing_the_desktop_leaves_the_jetson_loop_running(hosts, repo, tmp_pat
     rec = tmp_path / "jetson" / "recording.mcap"
     try:
         wait_for(tmp_path / "jetson.log", "processes running", jetson, 120)
-        seen = wait_recorded(rec, {"pid.command"}, lambda m: len(m) >= 10, jetson, 120,
-                             "10 stage commands recorded")  # fmt: skip
+        # commands come at up to the 10 Hz loop rate, fewer where a window found no field:
+        # a rate is measured over seconds (30 commands), before the kill as after it
+        seen = wait_recorded(rec, {"pid.command"}, lambda m: len(m) >= 30, jetson, 120,
+                             "30 stage commands recorded")  # fmt: skip
         t_kill = time.time_ns()
         kill_host(hosts, "desktop", desktop)
-        # the recorder lags by up to a second: 30 more is at least 20 sent after the kill
-        wait_recorded(rec, {"pid.command"}, lambda m: len(m) >= len(seen) + 30, jetson, 120,
-                      "30 more stage commands after the desktop was killed")  # fmt: skip
+        # the recorder lags by up to a second: 40 more is at least 30 sent after the kill
+        wait_recorded(rec, {"pid.command"}, lambda m: len(m) >= len(seen) + 40, jetson, 120,
+                      "40 more stage commands after the desktop was killed")  # fmt: skip
         assert stop(jetson, signal.SIGINT, timeout=30) == 0, (tmp_path / "jetson.log").read_text()
     finally:
         stop(jetson)
@@ -92,7 +94,7 @@ def test_killing_the_desktop_leaves_the_jetson_loop_running(hosts, repo, tmp_pat
     print(f"\ndesktop killed at {kill_us / 1e6:.2f} s; stage commands {rate_before:.1f}/s "
           f"before ({len(before)}), {rate_after:.1f}/s after ({len(after)}); jetson pid calls "
           f"{run['blocks']['pid']['calls']}")  # fmt: skip
-    assert len(after) >= 20, "the loop stopped when the desktop went"
+    assert len(after) >= 30, "the loop stopped when the desktop went"
     assert len(states) >= 20, "the stage state stopped coming after the desktop went"
     assert rate_after >= 0.6 * rate_before, "the loop slowed down without the desktop"
 
