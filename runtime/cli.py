@@ -20,6 +20,7 @@ BENCHES = {
     "runtime": "ultrafine.tools.bench_runtime",
     "sim": "ultrafine.tools.bench_sim",
     "pipeline": "ultrafine.tools.bench_pipeline",
+    "replay": "ultrafine.tools.bench_replay",
     "loop": "ultrafine.tools.bench_loop",
     "decode": "ultrafine.tools.bench_decode",
     "link": "ultrafine.tools.bench_link",

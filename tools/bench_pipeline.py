@@ -35,6 +35,7 @@ from ultrafine.blocks.sim.event_camera import EventCameraSim
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
+from ultrafine.tools.reference_pipeline import ReferenceTracker
 
 SEQUENCE_S = 35.0  # the paper's benchmark sequence
 QUICK_S = 3.0
@@ -62,6 +63,9 @@ TARGETS: Targets = {
     "with_batcher_median_ms": ("system + batcher, median", "ms", None, "max"),
     "with_batcher_p99_ms": ("system + batcher, p99", "ms", None, "max"),
     "opencv_median_ms": ("median filter, OpenCV dense, median", "ms", None, "max"),
+    "reference_median_ms": ("reference (paper method), median", "ms", None, "max"),
+    "reference_ratio": ("ours (+ batcher) / reference, median", "x", 0.05, "max"),
+    "p99_over_reference": ("ours (+ batcher) p99 / reference median", "x", 0.1, "max"),
 }
 
 
@@ -85,15 +89,24 @@ def simulate(duration_s: float, seed: int = SEED) -> list:
 class Pipeline:
     """The perception blocks, one harness each, wired by hand and timed per call."""
 
-    def __init__(self, seed: int = SEED) -> None:
-        self.batcher = BlockHarness(Batcher, {"window_ms": WINDOW_MS}, name="batcher", seed=seed)
+    def __init__(
+        self,
+        seed: int = SEED,
+        window_ms: float = WINDOW_MS,
+        tracker_params: dict | None = None,
+        width: int = 1280,
+        height: int = 720,
+    ) -> None:
+        self.batcher = BlockHarness(Batcher, {"window_ms": window_ms}, name="batcher", seed=seed)
         self.hot = BlockHarness(HotPixelFilter, name="hot_pixels", seed=seed)
         self.median = BlockHarness(MedianFilter, {"backend": "sparse"}, name="median", seed=seed)
         self.dense_median = BlockHarness(
             MedianFilter, {"backend": "opencv"}, name="dense", seed=seed
         )
         self.detector = BlockHarness(StarDetector, name="detector", seed=seed)
-        self.tracker = BlockHarness(StarTracker, TRACKER_PARAMS, name="tracker", seed=seed)
+        tracker = {**(TRACKER_PARAMS if tracker_params is None else tracker_params),
+                   "width_px": width, "height_px": height}  # fmt: skip
+        self.tracker = BlockHarness(StarTracker, tracker, name="tracker", seed=seed)
         self.kalman = BlockHarness(TranslationKalmanFilter, name="kalman", seed=seed)
         self.mismatches = 0  # batches where the sparse and the dense median filters differ
 
@@ -140,6 +153,23 @@ class Pipeline:
         }
         return ns, clean, denoised
 
+    def window(self, packet) -> tuple[int, float, float, bool]:
+        """One packet (a window's events) through the batcher and the pipeline: the Kalman
+        filter's newest estimate (t_us, x_px, y_px, valid)."""
+        out = self.batcher.outputs["frame"]
+        before = len(out)
+        self.batcher.feed("packets", packet)
+        for frame in out[before:]:
+            self.run(frame)
+        out.clear()
+        self.batcher.outputs["events"].clear()
+        states = self.kalman.outputs["state"]
+        if not states:
+            return packet.t_us, 0.0, 0.0, False
+        s = states[-1]
+        states.clear()
+        return s.t_us, s.x_px, s.y_px, bool(s.valid)
+
     def dense(self, clean: EventFrame, sparse: EventFrame) -> int:
         """The OpenCV median filter on a hot-pixel filtered frame: ns (run in a pass of its
         own: its dense 1280 x 720 images would push the sparse stages' data out of cache)."""
@@ -148,6 +178,18 @@ class Pipeline:
         dt = time.perf_counter_ns() - t0
         self.mismatches += not _same_pixels(sparse, self.dense_median.outputs["out"].pop())
         return dt
+
+
+def reference_ns(frames: list[EventFrame]) -> np.ndarray:
+    """The paper's method (tools/reference_pipeline.py) on the same batches: ns per batch,
+    from the batch's event pixels to its filtered estimate."""
+    ref = ReferenceTracker(frames[0].width, frames[0].height)
+    out = np.zeros(len(frames))
+    for i, f in enumerate(frames):
+        t0 = time.perf_counter_ns()
+        ref.window(f.x, f.y, f.t_us)
+        out[i] = time.perf_counter_ns() - t0
+    return out
 
 
 def _same_pixels(a: EventFrame, b: EventFrame) -> bool:
@@ -173,6 +215,7 @@ def measure(quick: bool) -> tuple[dict[str, float], dict]:
     runs = [pipe.run(f) for f in frames]
     ns = {k: np.array([r[0][k] for r in runs], dtype=np.float64) for k in runs[0][0]}
     ns["opencv"] = np.array([pipe.dense(clean, med) for _, clean, med in runs], dtype=np.float64)
+    ns["reference"] = reference_ns(frames)
     system = ns["denoise"] + ns["detection"] + ns["association"]
     with_batcher = system + np.asarray(batcher_ns, dtype=np.float64)
     sys_med = _ms(system, 50)
@@ -189,7 +232,11 @@ def measure(quick: bool) -> tuple[dict[str, float], dict]:
         "median_sparse_median_ms": _ms(ns["median_sparse"], 50),
         "opencv_median_ms": _ms(ns["opencv"], 50),
         "opencv_p99_ms": _ms(ns["opencv"], 99),
+        "reference_median_ms": _ms(ns["reference"], 50),
+        "reference_p99_ms": _ms(ns["reference"], 99),
     }
+    values["reference_ratio"] = values["with_batcher_median_ms"] / values["reference_median_ms"]
+    values["p99_over_reference"] = values["with_batcher_p99_ms"] / values["reference_median_ms"]
     for stage in STAGES:
         values[f"{stage}_median_ms"] = _ms(ns[stage], 50)
         values[f"{stage}_p99_ms"] = _ms(ns[stage], 99)
@@ -268,6 +315,11 @@ def report(values: dict[str, float], counts: dict, host: dict, vers: dict) -> st
         f"{counts['batches']} batches",
         f"speed-up over the paper's desktop: {DESKTOP_MS / v['system_median_ms']:.1f}x "
         "(target >= 10x)",
+        f"against the paper's method on the same batches, same run "
+        f"(tools/reference_pipeline.py: dense frame, OpenCV median, connected components, "
+        f"RANSAC, Kalman filter): {v['reference_median_ms']:.3f} ms median, ours + batcher "
+        f"{v['reference_ratio']:.3f}x of it (target <= 0.05), our p99 "
+        f"{v['p99_over_reference']:.3f}x its median (target <= 0.1)",
         "",
         f"{'measurement':<38}{'value':>9} {'':<4}{'target':<12}{'':>6}".rstrip(),
     ]

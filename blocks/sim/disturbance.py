@@ -9,7 +9,8 @@ evaluated on increasing times. The paper's trajectories (Table 3) start at the o
 
 Others: ``jitter`` (white Gaussian per axis, redrawn at ``rate_hz``, not accumulating: the
 paper's noise levels, NOTES.md), ``sine`` (reaction-wheel harmonics), ``random_walk``
-(ADCS drift) and ``step``. Everything but jitter is the *nominal* motion.
+(ADCS drift), ``step``, and the manoeuvres ``attitude_steps`` and ``slews``
+(blocks/sim/manoeuvres.py). Everything but jitter is the *nominal* motion.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ import math
 from typing import Any
 
 import numpy as np
+
+from ultrafine.blocks.sim.manoeuvres import AttitudeSteps, Slews
 
 PAPER_JITTER_ARCSEC_PER_LEVEL = 84.4 / 1e-6  # NOTES.md: level L -> 84.4 * L / 1e-6 arcsec
 PAPER_JITTER_RATE_HZ = 100.0
@@ -164,8 +167,10 @@ KINDS = {
     "step": Step,
     "jitter": Jitter,
     "random_walk": RandomWalk,
+    "attitude_steps": AttitudeSteps,
+    "slews": Slews,
 }
-RANDOM_KINDS = ("jitter", "random_walk")
+RANDOM_KINDS = ("jitter", "random_walk", "attitude_steps", "slews")
 
 
 def build_component(spec: dict[str, Any], rng: np.random.Generator):

@@ -1,0 +1,174 @@
+"""``ultrafine bench replay FILE [--window-ms N] [--truth CSV]``: our perception against the
+paper's method, on any event file, window by window.
+
+The file is cut into windows of ``--window-ms`` (file time from its first event, as
+``graphs/replay-open-loop.yaml`` plays it). Each window goes through
+
+* ours: the replay graph's perception blocks with its defaults (batcher, hot pixels, median,
+  star detector, tracker, Kalman filter), each in a BlockHarness, wired by hand;
+* the reference (tools/reference_pipeline.py): a dense event frame, OpenCV median,
+  connected components, nearest neighbour with RANSAC, a constant-velocity Kalman filter;
+
+timed per window with ``time.perf_counter_ns`` in the same process, interleaved, so both
+see the same machine. It prints each one's median and p99 per window and the ratios; with
+``--truth`` (t_us,x_px,y_px in the file's time base) both RMSEs against the truth after
+removing a constant offset, and the fraction of windows with an estimate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from ultrafine.blocks.io.errors import EventFileError
+from ultrafine.blocks.io.reader import open_events
+from ultrafine.blocks.io.truth_csv import read_truth_csv
+from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
+from ultrafine.runtime.results import host_info, versions
+from ultrafine.tools.bench_pipeline import Pipeline
+from ultrafine.tools.benchkit import write_json
+from ultrafine.tools.reference_pipeline import ReferenceTracker
+
+SKIP_S = 0.5  # the replay graph's skip_s: start-up not scored
+
+
+def windows(path: str, window_us: int):
+    """(t_start_us, events) per window of the file, from its first event's window."""
+    reader = open_events(path)
+    size = (reader.width or 1280, reader.height or 720)
+    pending, start = np.zeros(0, EVENT_DTYPE), None
+    try:
+        for chunk in reader:
+            if not len(chunk):
+                continue
+            pending = np.concatenate([pending, chunk])
+            start = start if start is not None else int(pending["t"][0]) // window_us * window_us
+            while len(pending) and int(pending["t"][-1]) >= start + window_us:
+                cut = int(np.searchsorted(pending["t"], start + window_us))
+                yield size, start, pending[:cut]
+                pending, start = pending[cut:], start + window_us
+    finally:
+        reader.close()
+    if start is not None and len(pending):
+        yield size, start, pending
+
+
+def measure(path: str, window_ms: float) -> dict:
+    """Per-window times (ns) and estimates (t_us, x, y, valid) of ours and the reference."""
+    window_us = int(round(window_ms * 1000))
+    ours = ref = None
+    t_origin = None
+    out = {"ours_ns": [], "ref_ns": [], "ours": [], "ref": [], "events": []}
+    clock = time.perf_counter_ns
+    for size, start, ev in windows(path, window_us):
+        if ours is None:
+            t_origin = start  # graph time 0, as the replay graph plays the file
+            ours = Pipeline(window_ms=window_ms, tracker_params={"origin_after_s": SKIP_S},
+                            width=size[0], height=size[1])  # fmt: skip
+            ref = ReferenceTracker(*size)
+        ev = ev.copy()
+        ev["t"] -= t_origin
+        t0_us = start - t_origin
+        packet = EventPacket(t_us=t0_us + window_us, t_start_us=t0_us,
+                             t_end_us=t0_us + window_us, width=size[0], height=size[1],
+                             events=ev)  # fmt: skip
+        a = clock()
+        est = ours.window(packet)
+        b = clock()
+        xy, valid = ref.window(ev["x"], ev["y"], t0_us + window_us)
+        c = clock()
+        out["ours_ns"].append(b - a)
+        out["ref_ns"].append(c - b)
+        out["ours"].append(est)
+        out["ref"].append((t0_us + window_us // 2, xy[0], xy[1], valid))
+        out["events"].append(len(ev))
+    if ours is None:
+        raise EventFileError(path, None, "no events in the file")
+    out["t_origin_us"] = t_origin
+    return out
+
+
+def score(estimates: list, truth: tuple, t_origin_us: int, n_windows: int) -> dict:
+    """RMSE (px) against the truth after removing the mean offset, and the fraction of the
+    scored windows with an estimate."""
+    t_true = (truth[0] - t_origin_us).astype(float)
+    rows = np.array([(t, x, y) for t, x, y, ok in estimates if ok and t >= SKIP_S * 1e6])
+    scored = sum(1 for t, *_ in estimates if t >= SKIP_S * 1e6)
+    if not len(rows):
+        return {"rmse_px": float("nan"), "tracked_fraction": 0.0}
+    err = rows[:, 1:] - np.column_stack(
+        [np.interp(rows[:, 0], t_true, truth[1]), np.interp(rows[:, 0], t_true, truth[2])]
+    )
+    err -= err.mean(axis=0)
+    return {
+        "rmse_px": float(np.sqrt((err**2).sum(axis=1).mean())),
+        "tracked_fraction": len(rows) / max(scored, 1),
+    }
+
+
+def report(path: str, window_ms: float, m: dict, scores: dict | None) -> str:
+    host, vers = host_info(), versions()
+    ours, ref = np.array(m["ours_ns"]) / 1e6, np.array(m["ref_ns"]) / 1e6
+    med_o, med_r = np.median(ours), np.median(ref)
+    lines = [
+        f"machine: {host['cpu']}, {host['cpus']} cores ({host['platform']}); python "
+        f"{vers['python']}, numpy {vers.get('numpy', '?')}, opencv "
+        f"{vers.get('opencv-python-headless', '?')}",
+        f"{path}: {len(ours)} windows of {window_ms:g} ms, "
+        f"{np.median(m['events']):.0f} events per window (median)",
+        "",
+        f"{'per window':<28}{'median ms':>10}{'p99 ms':>10}",
+        f"{'ours':<28}{med_o:>10.3f}{np.percentile(ours, 99):>10.3f}",
+        f"{'reference (paper method)':<28}{med_r:>10.3f}{np.percentile(ref, 99):>10.3f}",
+        f"ratio ours / reference: median {med_o / med_r:.3f} (target <= 0.05), "
+        f"our p99 / reference median {np.percentile(ours, 99) / med_r:.3f} (target <= 0.1)",
+    ]
+    if scores:
+        o, r = scores["ours"], scores["ref"]
+        lines += [
+            "",
+            f"{'against the truth':<28}{'RMSE px':>10}{'tracked':>10}",
+            f"{'ours':<28}{o['rmse_px']:>10.3f}{o['tracked_fraction']:>10.3f}",
+            f"{'reference (paper method)':<28}{r['rmse_px']:>10.3f}{r['tracked_fraction']:>10.3f}",
+            f"RMSE ratio ours / reference: {o['rmse_px'] / r['rmse_px']:.3f} (target <= 0.5)",
+        ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str]) -> int:
+    """Entry point of ``ultrafine bench replay``; 2 on bad input, else 0."""
+    parser = argparse.ArgumentParser(prog="ultrafine bench replay", description=__doc__)
+    parser.add_argument("file", help="event file (what ultrafine inspect reads)")
+    parser.add_argument("--window-ms", type=float, default=10.0, help="window length (10 ms)")
+    parser.add_argument("--truth", metavar="CSV", help="ground truth t_us,x_px,y_px")
+    parser.add_argument("--json", metavar="PATH", help="also write all numbers as JSON")
+    args = parser.parse_args(argv)
+    if not args.window_ms > 0:
+        parser.error("--window-ms must be positive")
+    try:
+        truth = read_truth_csv(args.truth) if args.truth else None
+        m = measure(args.file, args.window_ms)
+    except EventFileError as exc:
+        print(f"ultrafine: {exc}", file=sys.stderr)
+        return 2
+    scores = None
+    if truth is not None:
+        n = len(m["ours"])
+        scores = {k: score(m[k], truth, m["t_origin_us"], n) for k in ("ours", "ref")}
+    print(report(args.file, args.window_ms, m, scores))
+    if args.json:
+        ours, ref = np.array(m["ours_ns"]) / 1e6, np.array(m["ref_ns"]) / 1e6
+        values = {
+            "ours_median_ms": float(np.median(ours)),
+            "ours_p99_ms": float(np.percentile(ours, 99)),
+            "reference_median_ms": float(np.median(ref)),
+            "reference_p99_ms": float(np.percentile(ref, 99)),
+        }
+        values["median_ratio"] = values["ours_median_ms"] / values["reference_median_ms"]
+        values["p99_over_reference_median"] = values["ours_p99_ms"] / values["reference_median_ms"]
+        write_json(args.json, False, {}, values, file=args.file, window_ms=args.window_ms,
+                   scores=scores)  # fmt: skip
+    return 0
