@@ -11,7 +11,8 @@ write it):
    to it by nearest neighbour from the last translation, with RANSAC over the candidate pairs
    (each pair proposes a translation, the one most stars agree with wins), then the least
    squares translation over the inliers (the mean of their offsets); while fewer than 3
-   stars match, unmatched stars join the map;
+   stars match, unmatched stars join the map, and stars unmatched for ``drop_after``
+   windows leave it;
 5. a constant-velocity Kalman filter (filterpy) smooths the translations.
 
 It is only a benchmark peer (``ultrafine bench pipeline``, ``ultrafine bench replay``), not
@@ -36,6 +37,7 @@ class ReferenceSettings:
     min_stars: int = 3  # "at least 3 or more stars are present and matched"
     search_px: float = 30.0  # how far from the last translation a star's match is looked for
     inlier_px: float = 1.5  # a star agrees with a translation within this
+    drop_after: int = 20  # windows a map star may go unmatched ("no longer visible")
     q_px_s2: float = 100.0  # Kalman process noise (white acceleration)
     r_px: float = 0.3  # Kalman measurement noise
     use_filter: bool = True
@@ -49,6 +51,7 @@ class ReferenceTracker:
         self.s = settings or ReferenceSettings()
         self.frame = np.zeros((height, width), np.uint8)
         self.map_px = np.zeros((0, 2))
+        self.misses = np.zeros(0, np.int64)  # windows since each map star was matched
         self.t_px = np.zeros(2)
         self.kf: KalmanFilter | None = None
         self.t_last_us: int | None = None
@@ -67,7 +70,7 @@ class ReferenceTracker:
         """The translation of these stars against the map (None: too few match)."""
         if not len(self.map_px):
             if len(stars) >= self.s.min_stars:
-                self.map_px = stars.copy()
+                self.map_px, self.misses = stars.copy(), np.zeros(len(stars), np.int64)
                 return np.zeros(2)
             return None
         offsets = stars[:, None, :] - self.map_px[None, :, :]  # star k minus map star p
@@ -81,9 +84,16 @@ class ReferenceTracker:
         if best is None or best_in.sum() < self.s.min_stars:
             return None
         d = np.linalg.norm(offsets[best_in] - best, axis=2)
-        t = (offsets[best_in][np.arange(best_in.sum()), d.argmin(axis=1)]).mean(axis=0)
+        matched = d.argmin(axis=1)
+        t = (offsets[best_in][np.arange(best_in.sum()), matched]).mean(axis=0)
+        self.misses += 1
+        self.misses[matched] = 0
+        keep = self.misses <= self.s.drop_after  # stars no longer visible leave the map
+        self.map_px, self.misses = self.map_px[keep], self.misses[keep]
         if best_in.sum() < self.s.min_stars + 1:  # few matches: new stars join the map
-            self.map_px = np.vstack([self.map_px, stars[~best_in] - t])
+            new = stars[~best_in] - t
+            self.map_px = np.vstack([self.map_px, new])
+            self.misses = np.concatenate([self.misses, np.zeros(len(new), np.int64)])
         return t
 
     def window(self, x: np.ndarray, y: np.ndarray, t_us: int) -> tuple[np.ndarray, bool]:

@@ -48,3 +48,12 @@ def test_stars_that_enter_join_the_map_when_few_match():
     assert len(ref.map_px) == 3
     xy, ok = ref.window(*window(np.array([2.0, 0.0])), 20_000)
     assert ok and np.allclose(xy, [2, 0]) and len(ref.map_px) == 5
+
+
+def test_stars_no_longer_seen_leave_the_map():
+    ref = ReferenceTracker(1280, 720, ReferenceSettings(use_filter=False, drop_after=3))
+    ref.window(*window(np.zeros(2)), 10_000)
+    for k in range(5):  # the fifth star is gone
+        xy, ok = ref.window(*window(np.zeros(2), stars=STARS[:4]), 20_000 + 10_000 * k)
+        assert ok
+    assert len(ref.map_px) == 4
