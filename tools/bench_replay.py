@@ -31,8 +31,7 @@ from ultrafine.runtime.results import host_info, versions
 from ultrafine.tools.bench_pipeline import Pipeline
 from ultrafine.tools.benchkit import write_json
 from ultrafine.tools.reference_pipeline import ReferenceTracker
-
-SKIP_S = 0.5  # the replay graph's skip_s: start-up not scored
+from ultrafine.tools.replay_scores import SKIP_S, floor_rmse, score
 
 
 def windows(path: str, window_us: int):
@@ -91,24 +90,6 @@ def measure(path: str, window_ms: float) -> dict:
     return out
 
 
-def score(estimates: list, truth: tuple, t_origin_us: int, n_windows: int) -> dict:
-    """RMSE (px) against the truth after removing the mean offset, and the fraction of the
-    scored windows with an estimate."""
-    t_true = (truth[0] - t_origin_us).astype(float)
-    rows = np.array([(t, x, y) for t, x, y, ok in estimates if ok and t >= SKIP_S * 1e6])
-    scored = sum(1 for t, *_ in estimates if t >= SKIP_S * 1e6)
-    if not len(rows):
-        return {"rmse_px": float("nan"), "tracked_fraction": 0.0}
-    err = rows[:, 1:] - np.column_stack(
-        [np.interp(rows[:, 0], t_true, truth[1]), np.interp(rows[:, 0], t_true, truth[2])]
-    )
-    err -= err.mean(axis=0)
-    return {
-        "rmse_px": float(np.sqrt((err**2).sum(axis=1).mean())),
-        "tracked_fraction": len(rows) / max(scored, 1),
-    }
-
-
 def report(path: str, window_ms: float, m: dict, scores: dict | None) -> str:
     host, vers = host_info(), versions()
     ours, ref = np.array(m["ours_ns"]) / 1e6, np.array(m["ref_ns"]) / 1e6
@@ -134,7 +115,16 @@ def report(path: str, window_ms: float, m: dict, scores: dict | None) -> str:
             f"{'ours':<28}{o['rmse_px']:>10.3f}{o['tracked_fraction']:>10.3f}",
             f"{'reference (paper method)':<28}{r['rmse_px']:>10.3f}{r['tracked_fraction']:>10.3f}",
             f"RMSE ratio ours / reference: {o['rmse_px'] / r['rmse_px']:.3f} (target <= 0.5)",
+            f"a perfect one-point-per-window tracker: RMSE {scores['floor_rmse_px']:.3f} px "
+            "(the truth's mean over each window, at its middle)",
         ]
+        if o["steps"]:
+            lines.append(
+                f"after the {o['steps']} steps of the truth, worst error 50 / 100 ms later: "
+                f"ours {o['step_error_50ms_px']:.2f} / {o['step_error_100ms_px']:.2f} px, "
+                f"reference {r['step_error_50ms_px']:.2f} / {r['step_error_100ms_px']:.2f} px "
+                "(targets 1 / 0.5 px)"
+            )
     return "\n".join(lines)
 
 
@@ -157,7 +147,9 @@ def main(argv: list[str]) -> int:
     scores = None
     if truth is not None:
         n = len(m["ours"])
-        scores = {k: score(m[k], truth, m["t_origin_us"], n) for k in ("ours", "ref")}
+        scores = {k: score(m[k], truth, m["t_origin_us"]) for k in ("ours", "ref")}
+        window_us = int(round(args.window_ms * 1000))
+        scores["floor_rmse_px"] = floor_rmse(truth, m["t_origin_us"], window_us, n)
     print(report(args.file, args.window_ms, m, scores))
     if args.json:
         ours, ref = np.array(m["ours_ns"]) / 1e6, np.array(m["ref_ns"]) / 1e6
