@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 
-class CameraError(RuntimeError):
-    """A camera that cannot be opened, configured or read."""
+class CameraError(OSError):
+    """A camera that cannot be opened, configured or read (an I/O error: a run that meets
+    one prints its message, without a traceback)."""
 
 
 class CameraSdkMissing(CameraError):

@@ -23,6 +23,7 @@ The bus, the object dictionary and the timing are in docs/stage-can.md.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import threading
 import time
 
@@ -36,8 +37,19 @@ from .drive_faults import FaultSupervisor
 from .stage_safety import SetpointGuard
 
 
-class StageBusError(RuntimeError):
-    """The CAN bus could not be opened, or the drive did not answer."""
+class StageBusError(OSError):
+    """The CAN bus could not be opened, or the drive did not answer (an I/O error: a run
+    that meets one prints its message, without a traceback)."""
+
+
+def check_interface(name: str) -> None:
+    """Raise ValueError unless python-can has an interface called ``name`` (a typo in a
+    graph is found by ``ultrafine check``, not when the stage starts)."""
+    known = sorted(can.interfaces.VALID_INTERFACES)
+    if name not in known:
+        close = difflib.get_close_matches(name, known, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(f"python-can has no interface {name!r}{hint}; known: {', '.join(known)}")
 
 
 @dataclasses.dataclass

@@ -19,6 +19,7 @@ from ultrafine.blocks.stage.models import (
     STATUS_MOVING,
 )
 from ultrafine.drivers import CanopenStage, SimDrive, StageBusConfig, StageBusError
+from ultrafine.drivers.canopen_stage import check_interface
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param, ParamError
 
@@ -65,6 +66,10 @@ class CanStage(Block):
     def check_params(cls, values: dict) -> None:
         if values["simulate_drive"] and values["interface"] != "virtual":
             raise ParamError("simulate_drive needs interface: virtual")
+        try:
+            check_interface(values["interface"])
+        except ValueError as exc:
+            raise ParamError(f"interface: {exc}") from None
         if values["heartbeat_lost_ms"] <= values["heartbeat_ms"]:
             raise ParamError("heartbeat_lost_ms must be longer than heartbeat_ms")
 

@@ -132,3 +132,15 @@ def test_after_a_drive_reboot_the_stage_reports_unreferenced_until_re_referenced
         assert h.metrics["block_unreferenced"] == 0
     finally:
         h.stop()
+
+
+def test_an_unknown_interface_is_a_graph_error_not_a_failed_start():
+    from ultrafine.runtime.params import ParamError
+
+    with pytest.raises(
+        ParamError, match="no interface 'socketcn' \\(did you mean 'socketcan'\\?\\)"
+    ):
+        CanStage.resolve_params({"interface": "socketcn"})
+    # a bus that exists in name but cannot be opened fails at start: an I/O error, whose
+    # message a run prints as its one line (no traceback)
+    assert issubclass(StageBusError, OSError)
