@@ -161,8 +161,10 @@ class Pipeline:
         self.batcher.feed("packets", packet)
         for frame in out[before:]:
             self.run(frame)
-        out.clear()
-        self.batcher.outputs["events"].clear()
+        out.clear()  # a long file: keep only what the next window needs
+        for outputs in (self.batcher.outputs["events"], self.detector.outputs["stars"],
+                        self.tracker.outputs["estimate"]):  # fmt: skip
+            outputs.clear()
         states = self.kalman.outputs["state"]
         if not states:
             return packet.t_us, 0.0, 0.0, False
