@@ -127,7 +127,9 @@ def _duplicates(ev: np.ndarray) -> np.ndarray | None:
     same = np.flatnonzero(t[1:] == t[:-1])
     if same.size == 0:
         return None
-    cand = np.union1d(same, same + 1)
+    near = np.zeros(ev.size, dtype=bool)  # both events of each equal-time pair (no sort)
+    near[same] = near[same + 1] = True
+    cand = np.flatnonzero(near)
     c = ev[cand]
     key = (
         ((c["t"] - t[0]).astype(np.int64) << 34)
