@@ -90,22 +90,36 @@ def measure(path: str, window_ms: float) -> dict:
     return out
 
 
+def timings(m: dict) -> dict[str, float]:
+    """Median and p99 per window (ms) of ours and the reference, and the two ratios."""
+    ours, ref = np.array(m["ours_ns"]) / 1e6, np.array(m["ref_ns"]) / 1e6
+    v = {
+        "ours_median_ms": float(np.median(ours)),
+        "ours_p99_ms": float(np.percentile(ours, 99)),
+        "reference_median_ms": float(np.median(ref)),
+        "reference_p99_ms": float(np.percentile(ref, 99)),
+    }
+    v["median_ratio"] = v["ours_median_ms"] / v["reference_median_ms"]
+    v["p99_over_reference_median"] = v["ours_p99_ms"] / v["reference_median_ms"]
+    return v
+
+
 def report(path: str, window_ms: float, m: dict, scores: dict | None) -> str:
     host, vers = host_info(), versions()
-    ours, ref = np.array(m["ours_ns"]) / 1e6, np.array(m["ref_ns"]) / 1e6
-    med_o, med_r = np.median(ours), np.median(ref)
+    v = timings(m)
     lines = [
         f"machine: {host['cpu']}, {host['cpus']} cores ({host['platform']}); python "
         f"{vers['python']}, numpy {vers.get('numpy', '?')}, opencv "
         f"{vers.get('opencv-python-headless', '?')}",
-        f"{path}: {len(ours)} windows of {window_ms:g} ms, "
+        f"{path}: {len(m['ours_ns'])} windows of {window_ms:g} ms, "
         f"{np.median(m['events']):.0f} events per window (median)",
         "",
         f"{'per window':<28}{'median ms':>10}{'p99 ms':>10}",
-        f"{'ours':<28}{med_o:>10.3f}{np.percentile(ours, 99):>10.3f}",
-        f"{'reference (paper method)':<28}{med_r:>10.3f}{np.percentile(ref, 99):>10.3f}",
-        f"ratio ours / reference: median {med_o / med_r:.3f} (target <= 0.05), "
-        f"our p99 / reference median {np.percentile(ours, 99) / med_r:.3f} (target <= 0.1)",
+        f"{'ours':<28}{v['ours_median_ms']:>10.3f}{v['ours_p99_ms']:>10.3f}",
+        f"{'reference (paper method)':<28}{v['reference_median_ms']:>10.3f}"
+        f"{v['reference_p99_ms']:>10.3f}",
+        f"ratio ours / reference: median {v['median_ratio']:.3f} (target <= 0.05), "
+        f"our p99 / reference median {v['p99_over_reference_median']:.3f} (target <= 0.1)",
     ]
     if scores:
         o, r = scores["ours"], scores["ref"]
@@ -152,15 +166,6 @@ def main(argv: list[str]) -> int:
         scores["floor_rmse_px"] = floor_rmse(truth, m["t_origin_us"], window_us, n)
     print(report(args.file, args.window_ms, m, scores))
     if args.json:
-        ours, ref = np.array(m["ours_ns"]) / 1e6, np.array(m["ref_ns"]) / 1e6
-        values = {
-            "ours_median_ms": float(np.median(ours)),
-            "ours_p99_ms": float(np.percentile(ours, 99)),
-            "reference_median_ms": float(np.median(ref)),
-            "reference_p99_ms": float(np.percentile(ref, 99)),
-        }
-        values["median_ratio"] = values["ours_median_ms"] / values["reference_median_ms"]
-        values["p99_over_reference_median"] = values["ours_p99_ms"] / values["reference_median_ms"]
-        write_json(args.json, False, {}, values, file=args.file, window_ms=args.window_ms,
+        write_json(args.json, False, {}, timings(m), file=args.file, window_ms=args.window_ms,
                    scores=scores)  # fmt: skip
     return 0
