@@ -24,11 +24,7 @@ from ultrafine.blocks.io.truth_csv import TruthCsvReader
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket, TimeBase
 from ultrafine.blocks.messages.pointing import PointingTruth
 from ultrafine.runtime.block import Block, Output, every
-from ultrafine.runtime.params import REQUIRED, Param, ParamError
-
-
-def _given(path: str | None) -> bool:
-    return bool(path and path.strip())
+from ultrafine.runtime.params import REQUIRED, Param, ParamError, given
 
 
 class EventFileSource(Block):
@@ -64,7 +60,7 @@ class EventFileSource(Block):
             raise ParamError(f"end_s {v['end_s']} must be after start_s {v['start_s']}")
         try:  # a missing or unreadable file is a graph error, before anything runs
             open_events(v["path"]).close()
-            if _given(v["truth_csv"]):
+            if given(v["truth_csv"]):
                 TruthCsvReader(v["truth_csv"]).close()
         except EventFileError as exc:
             raise ParamError(str(exc)) from None
@@ -82,7 +78,7 @@ class EventFileSource(Block):
         self._prev_us = 0
         self.n_events = self.late = 0
         self._take(first)
-        if _given(self.truth_csv):
+        if given(self.truth_csv):
             self._truth = TruthCsvReader(self.truth_csv)
             self._truth.skip_before(self._offset_us)
         self._finished = False
