@@ -165,6 +165,12 @@ def graph_t0_ns(log: Path, proc: subprocess.Popen, timeout_s: float) -> int:
     return int(round(float(line.split("graph time 0 at wall ")[1].split()[0]) * 1e9))
 
 
+def longest_gap_s(times_us: list[int], start_us: float, end_us: float) -> float:
+    """The longest stretch of [start, end] (graph us) without a sample, in s."""
+    inside = [start_us] + sorted(t for t in times_us if start_us < t < end_us) + [end_us]
+    return max(b - a for a, b in zip(inside, inside[1:], strict=False)) / 1e6
+
+
 def wait_recorded(
     path: Path,
     topics: set[str],

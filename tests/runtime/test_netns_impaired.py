@@ -24,7 +24,7 @@ import time
 
 import pytest
 from impaired_link import ImpairedLink
-from netns import TWO_HOSTS_GRAPH, TwoHosts, graph_t0_ns, stop
+from netns import TWO_HOSTS_GRAPH, TwoHosts, graph_t0_ns, longest_gap_s, stop
 
 from ultrafine.runtime.recording_read import read_messages
 
@@ -163,7 +163,6 @@ def test_delay_and_loss_raise_latency_stale_is_dropped_and_the_loop_recovers(lin
     assert rate > 0.8 * clean_rate, f"{rate:.0f} samples/s after, {clean_rate:.0f} before"
     on_us, off_us = (t_on - t0) / 1e3, (t_off - t0) / 1e3
     ran = [m.log_time_us for m in read_messages(tmp_path / "jetson" / "recording.mcap")]
-    inside = [on_us] + [t for t in ran if on_us < t < off_us] + [off_us]
-    gap_s = max(b - a for a, b in zip(inside, inside[1:], strict=False)) / 1e6
+    gap_s = longest_gap_s(ran, on_us, off_us)
     print(f"  the jetson's longest gap while impaired {gap_s * 1e3:.0f} ms")
     assert gap_s < 1.0, "the Jetson's loop stalled while the link was impaired"

@@ -14,7 +14,7 @@ import signal
 import time
 
 import pytest
-from netns import TWO_HOSTS_GRAPH, TwoHosts, graph_t0_ns, stop, wait_recorded
+from netns import TWO_HOSTS_GRAPH, TwoHosts, graph_t0_ns, longest_gap_s, stop, wait_recorded
 
 import ultrafine.blocks.messages  # noqa: F401 - registers the message types for decode
 from ultrafine.runtime.recording_read import read_messages
@@ -36,12 +36,6 @@ def hosts():
         pytest.skip(f"no network namespaces here ({h.why_not}): the link cannot be cut")
     yield h
     h.close()
-
-
-def _gaps_s(times_us: list[int], start_us: float, end_us: float) -> float:
-    """The longest stretch of [start, end] without a sample."""
-    inside = [start_us] + sorted(t for t in times_us if start_us < t < end_us) + [end_us]
-    return max(b - a for a, b in zip(inside, inside[1:], strict=False)) / 1e6
 
 
 def _run_with_outage(hosts, tmp_path, lease_ms: int, outage_s: float, netem=None) -> dict:
@@ -85,7 +79,7 @@ def _run_with_outage(hosts, tmp_path, lease_ms: int, outage_s: float, netem=None
     recorded = [m.log_time_us for m in read_messages(rec, TOPIC)]
     down_us = (down - t0) / 1e3
     return {"runs": runs, "down_us": down_us, "up_us": up_us, "t": recorded,
-            "jetson_gap_s": _gaps_s(ran, down_us, up_us + 1e6)}  # fmt: skip
+            "jetson_gap_s": longest_gap_s(ran, down_us, up_us + 1e6)}  # fmt: skip
 
 
 def test_a_short_outage_delivers_late_and_the_stale_samples_are_dropped(hosts, tmp_path):
