@@ -1,0 +1,437 @@
+"""The event-driven star tracker's state and per-tick logic (the per-event loop is compiled,
+in ``event_kernels.py``).
+
+Each tick hands the events that are new since the last one to :meth:`TrackerCore.tick`:
+
+* every event updates the translation at its own time (an asynchronous Kalman filter,
+  constant velocity, one update per event assigned to a confirmed map star), so the estimate
+  is the field's position at the newest event, not the mean of a window;
+* events of no star accumulate in a motion-compensated grid over the last ``memory_ms``;
+  a patch that stands out of the background and of its surroundings becomes a star on
+  probation, confirmed after ``confirm_events`` events (its map position is their mean);
+* when the stars' events stop while free events pile up (an attitude step), the free
+  events of the last few ms are matched to the map (``matching.best_translation``) and the
+  filter restarts at the new translation with zero velocity: no overshoot;
+* stars silent for ``drop_ms`` or off the sensor leave the map.
+
+Work per tick is proportional to the new events (plus the free events leaving the grid,
+each once), never to the sensor's pixels or to a window's length.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ultrafine.blocks.perception import event_kernels as k
+from ultrafine.blocks.perception.blobs import find_blobs
+from ultrafine.blocks.perception.matching import best_translation
+
+MAX_STARS = 64
+
+
+@dataclasses.dataclass(frozen=True)
+class CoreSettings:
+    """What the tracker block's parameters set (see ``event_star_tracker.py``)."""
+
+    width: int = 1280
+    height: int = 720
+    gate_px: float = 5.0
+    q_px2_s3: float = 20.0
+    q_max_px2_s3: float = 2.0e3
+    memory_ms: float = 100.0
+    velocity_tau_ms: float = 50.0
+    confirm_events: int = 20
+    drop_ms: float = 1000.0
+    min_stars: int = 3
+    search_px: float = 200.0
+    edge_margin_px: float = 5.0
+    hot_min_rate_hz: float = 20.0
+    hot_ratio: float = 8.0
+    max_stars: int = 60
+
+
+@dataclasses.dataclass
+class TickResult:
+    """What one tick found: the translation at ``t_us``, and how it got there."""
+
+    t_us: int
+    valid: bool
+    x_px: float
+    y_px: float
+    vx_px_s: float
+    vy_px_s: float
+    cov: np.ndarray  # 4 x 4, [x y vx vy]
+    stars_seen: int  # confirmed stars with events this tick
+    map_stars: int
+    assigned: int  # events that updated the translation
+    free: int
+    jumped: bool
+
+
+class TrackerCore:
+    """State of the event-driven tracker; :meth:`tick` consumes events in time order."""
+
+    def __init__(self, s: CoreSettings, origin_after_us: int = 0) -> None:
+        self.s = s
+        self.origin_after_us = origin_after_us
+        n = s.width * s.height
+        self.hot = np.zeros(n, np.uint32)
+        self.epoch_us = 250_000
+        self.hot_min = max(int(round(s.hot_min_rate_hz * 1.5 * self.epoch_us / 1e6)), 4)
+        gw = _pow2(max(s.width, s.height) // k.CELL_PX + 8)  # wraps beyond the sensor
+        self.grid_w, self.mask = gw, gw - 1
+        self.grid = np.zeros((gw * gw, 3), np.float32)
+        self.star_cell = np.full(gw * gw, -1, np.int16)
+        self.star_m = np.zeros((MAX_STARS, 2))
+        self.star_state = np.zeros(MAX_STARS, np.int8)  # 0 free slot, 1 probation, 2 confirmed
+        self.star_sum = np.zeros((MAX_STARS, 2))
+        self.star_n = np.zeros(MAX_STARS, np.int64)
+        self.star_last = np.zeros(MAX_STARS, np.int64)
+        self.star_tick = np.zeros(MAX_STARS, np.int64)
+        self.star_err = np.zeros((MAX_STARS, 2))  # confirmed: summed innovations less the mean
+        self.star_err_n = np.zeros(MAX_STARS)
+        self.star_m0 = np.zeros((MAX_STARS, 2))  # where the star was confirmed
+        self.star_marked = np.zeros((MAX_STARS, 2))  # where its cells were marked
+        self._alloc_ring(1 << 16)
+        self.cand = np.zeros((512, 2), np.int64)
+        self.kf = np.zeros(16)
+        self.kf[k.CORE2] = (s.gate_px / 2) ** 2
+        self.kf[k.TAU] = s.velocity_tau_ms / 1000
+        self.kf[k.QS] = 1.0
+        self.kf[k.GATE2], self.kf[k.MARGIN] = s.gate_px**2, s.edge_margin_px
+        self.kf[k.Q] = s.q_px2_s3
+        self.kf[k.R_RATE] = 0.002
+        self._restart_filter(np.zeros(2), 1.0, 0)
+        self.kf[k.R] = 1.0
+        self.ctr = np.zeros(8, np.int64)
+        self.assigned_avg = 0.0
+        self.free_rate = 0.0  # free events per us, over the grid's memory
+        self.event_rate = 0.0  # events per us, a running mean over ticks
+        self.ticks = 0
+        self.last_t = 0
+        self.origin_t_us = None
+        self.jumps = self.weak_ticks = 0
+        self.free_avg = 0.0
+        self.biased_ticks = 0
+        self.burst_ticks = 0  # ticks left to look for a step after a burst of free events
+
+    # -- the tick -----------------------------------------------------------------------
+    def tick(self, x, y, p, t, t_end_us: int) -> TickResult:
+        """Consume the events (x, y, polarity, t: time order) that arrived up to ``t_end_us``."""
+        s, n = self.s, len(t)
+        span = max(t_end_us - self.last_t, 1)
+        # a flash lights the whole sensor at once: its events are counted, not used
+        flash = self.ticks > 10 and n > 20 * self.event_rate * span + 200
+        if not flash:
+            a = max(0.02, 1.0 / (self.ticks + 1))
+            self.event_rate = (1 - a) * self.event_rate + a * n / span
+        self.ticks += 1
+        self.last_t = t_end_us
+        self._ensure_ring(n)
+        self.ctr[[k.N_ASSIGNED, k.N_FREE, k.N_CAND, k.N_UPDATES, k.N_CORE_ON]] = 0
+        self.star_tick[:] = 0
+        confirmed = self.star_state == 2
+        self.star_sum[confirmed], self.star_n[confirmed] = 0.0, 0
+        memory_us = int(s.memory_ms * 1000)
+        background = 9 * self.free_rate * memory_us / self._cells_on_sensor()
+        spawn_min = max(12.0, background + 6.0 * np.sqrt(background))
+        if n:
+            k.process_events(
+                x, y, p, t, s.width, s.height, not flash,
+                self.hot, self.epoch_us,
+                self.hot_min, s.hot_ratio, self.kf, self.ctr,
+                self.star_cell, self.star_m, self.star_state, self.star_sum, self.star_n,
+                self.star_last, self.star_tick,
+                self.grid, self.mask, self.mask, self.grid_w,
+                self.ring_cell, self.ring_dx, self.ring_dy, self.ring_x, self.ring_y,
+                self.ring_p, self.ring_t, self.cand, spawn_min,
+            )  # fmt: skip
+        self._adapt_q()
+        self._predict_to(t_end_us)
+        k.expire_free(t_end_us - memory_us, self.ctr, self.grid, self.ring_cell, self.ring_dx,
+                      self.ring_dy, self.ring_t)  # fmt: skip
+        in_ring = int(self.ctr[k.FREE_HEAD] - self.ctr[k.FREE_TAIL])
+        self.free_rate = in_ring / memory_us
+        confirmed = self.star_state == 2
+        assigned = int(self.ctr[k.N_ASSIGNED])
+        jumped = False
+        if not flash:
+            jumped = self._check_jump(assigned, confirmed, t_end_us)
+            # no new stars while the map's stars are silent: after a step, stars born where
+            # the field went would anchor the map there, at the old translation
+            if not jumped and not (self.weak_ticks or self.burst_ticks):
+                self._spawn(background)
+            self._review(t_end_us, confirm=not (self.weak_ticks or self.burst_ticks))
+        confirmed = self.star_state == 2
+        seen = int(np.count_nonzero(confirmed & (self.star_tick > 0)))
+        recent = confirmed & (self.star_last >= t_end_us - max(3 * span, 30_000))
+        valid = self.origin_t_us is not None and int(np.count_nonzero(recent)) >= s.min_stars
+        kf = self.kf
+        cov = _cov4(kf)
+        return TickResult(t_end_us, bool(valid), kf[k.TX], kf[k.TY], kf[k.VX], kf[k.VY], cov,
+                          seen, int(np.count_nonzero(self.star_state)), int(self.ctr[k.N_UPDATES]),
+                          int(self.ctr[k.N_FREE]), jumped)  # fmt: skip
+
+    # -- the filter ---------------------------------------------------------------------
+    def _restart_filter(self, t_px: np.ndarray, pos_var: float, t_us: int) -> None:
+        kf = self.kf
+        kf[k.TX], kf[k.TY], kf[k.VX], kf[k.VY] = t_px[0], t_px[1], 0.0, 0.0
+        kf[k.P00], kf[k.P01], kf[k.P11], kf[k.T_KF] = pos_var, 0.0, 100.0, t_us
+
+    def _adapt_q(self) -> None:
+        """The process noise follows the tick's mean innovation: events that fall on one
+        side of the prediction, all stars together, mean the field moves faster than the
+        model allows (a harmonic, a slew starting); unbiased ones let it relax to
+        ``q_px2_s3`` (a steady hold). One star's events come in bursts, so only the sum
+        over all stars and a whole tick is trusted."""
+        n = int(self.ctr[k.N_UPDATES])
+        if n < 10:
+            return
+        c = self.star_state == 2
+        d = self.star_sum[c].sum(axis=0)
+        z = float(d @ d) / (2 * n * self.kf[k.R])  # about chi-square(2) / 2 when unbiased
+        top = self.s.q_max_px2_s3 / self.s.q_px2_s3
+        self.biased_ticks = self.biased_ticks + 1 if z > 4.0 else 0
+        if self.biased_ticks >= 2:  # one biased tick is a burst of one star's events
+            self.kf[k.QS] = min(self.kf[k.QS] * 4.0, top)
+        elif z < 2.0:
+            self.kf[k.QS] = max(self.kf[k.QS] / 2.0, 1.0)
+
+    @property
+    def gate_px(self) -> float:
+        return float(np.sqrt(self.kf[k.GATE2]))
+
+    def _predict_to(self, t_us: int) -> None:
+        k.predict(self.kf, t_us)
+
+    # -- map upkeep -----------------------------------------------------------------------
+    def _spawn(self, background: float) -> None:
+        """Stars born where free events stand out of the background and their surroundings."""
+        s, nc = self.s, int(self.ctr[k.N_CAND])
+        room = s.max_stars - int(np.count_nonzero(self.star_state))
+        if nc == 0 or room <= 0:
+            return
+        out = np.zeros((min(room, 16), 2))
+        sep2 = (2 * s.gate_px + k.CELL_PX) ** 2
+        born = k.choose_births(self.cand, nc, self.grid, self.mask, self.grid_w, self.star_m,
+                               self.star_state, self.kf[k.TX], self.kf[k.TY], s.width, s.height,
+                               s.edge_margin_px, sep2, background, out)  # fmt: skip
+        for j, (mx, my) in zip(np.flatnonzero(self.star_state == 0), out[:born], strict=False):
+            self.star_state[j], self.star_m[j] = 1, (mx, my)
+            self.star_sum[j], self.star_n[j], self.star_last[j] = 0.0, 0, self.kf[k.T_KF]
+            self._mark(j)
+
+    def _refine(self) -> None:
+        """Confirmed stars move by their innovations less the mean innovation of all: what
+        one star keeps showing that the others do not is its own map error (a star confirmed
+        after 20 events is known to a quarter pixel), while the map as a whole, and so the
+        origin, stays put."""
+        c = np.flatnonzero((self.star_state == 2) & (self.star_n > 0))
+        if c.size < 2:
+            return
+        n, d = self.star_n[c].astype(np.float64), self.star_sum[c]
+        mean = d.sum(axis=0) / n.sum()
+        self.star_err[c] += d - n[:, None] * mean
+        self.star_err_n[c] += n
+        prior = float(self.s.confirm_events)
+        self.star_m[c] = self.star_m0[c] + self.star_err[c] / (self.star_err_n[c, None] + prior)
+        moved = np.abs(self.star_m[c] - self.star_marked[c]).max(axis=1) > 0.5
+        for j in c[moved]:
+            self._unmark(j)
+            self._mark(j)
+
+    def _review(self, t_us: int, confirm: bool) -> None:
+        """Probation stars move to their events' mean, and are confirmed after enough of
+        them; silent stars and stars off the sensor leave."""
+        s = self.s
+        self._refine()
+        probation = np.flatnonzero(self.star_state == 1)
+        for j in probation[self.star_n[probation] >= 5]:
+            self._unmark(j)
+            self.star_m[j] = self.star_sum[j] / self.star_n[j]
+            self._mark(j)
+        ready = probation[self.star_n[probation] >= s.confirm_events]
+        if not confirm:
+            ready = ready[:0]
+        if self.origin_t_us is None:
+            # the origin: min_stars stars at once, all measured while the filter stood still
+            if t_us < self.origin_after_us or ready.size < s.min_stars:
+                ready = ready[:0]
+            else:
+                self.origin_t_us = t_us
+                self._restart_filter(np.zeros(2), 0.05, int(self.kf[k.T_KF]))
+        for j in ready:
+            self.star_state[j] = 2
+            self.star_m0[j], self.star_err[j], self.star_err_n[j] = self.star_m[j], 0.0, 0.0
+            self.star_sum[j], self.star_n[j] = 0.0, 0
+        used = np.flatnonzero(self.star_state > 0)
+        on = self.star_m[used] + self.kf[[k.TX, k.TY]]
+        g = s.gate_px
+        off = (on[:, 0] < -g) | (on[:, 0] > s.width - 1 + g) | (on[:, 1] < -g)
+        off |= on[:, 1] > s.height - 1 + g
+        silent = self.star_last[used] < t_us - int(s.drop_ms * 1000)
+        for j in used[off | silent]:
+            self._unmark(j)
+            self.star_state[j] = 0
+
+    @property
+    def event_spread_px(self) -> float:
+        """RMS distance of a star's events from it, per axis (the measurement noise)."""
+        return float(np.sqrt(self.kf[k.R]))
+
+    @property
+    def hot_events(self) -> int:
+        """Events dropped as a hot pixel's, since the start."""
+        return int(self.ctr[k.N_HOT])
+
+    def map_on_sensor(self) -> tuple[np.ndarray, np.ndarray]:
+        """The map stars where they are on the sensor now, and which saw events this tick."""
+        used = np.flatnonzero(self.star_state > 0)
+        seen = np.flatnonzero(self.star_tick[used] > 0)
+        return self.star_m[used] + self.kf[[k.TX, k.TY]], seen
+
+    def _cells_on_sensor(self) -> float:
+        return self.s.width * self.s.height / k.CELL_PX**2
+
+    def _mark(self, j: int) -> None:
+        self.star_marked[j] = self.star_m[j]
+        k.mark_star(self.star_cell, j, *self.star_m[j], self.s.gate_px, self.mask,
+                    self.grid_w, True)  # fmt: skip
+
+    def _unmark(self, j: int) -> None:
+        k.mark_star(self.star_cell, j, *self.star_marked[j], self.s.gate_px,
+                    self.mask, self.grid_w, False)  # fmt: skip
+
+    # -- attitude steps -------------------------------------------------------------------
+    def _check_jump(self, assigned: int, confirmed: np.ndarray, t_us: int) -> bool:
+        """A step: the confirmed stars' events stop while free ones appear. The free events
+        of the last 10 ms, as blobs, matched to the map on the sensor give the new
+        translation; the filter restarts there with zero velocity."""
+        if self.origin_t_us is None or not confirmed.any():
+            return False
+        free = int(self.ctr[k.N_FREE])
+        burst = free > self.free_avg + 5 * np.sqrt(self.free_avg) + 20  # a step lights paths
+        weak = assigned < 0.3 * self.assigned_avg and free > assigned
+        if not burst:
+            self.free_avg = 0.9 * self.free_avg + 0.1 * free
+        if weak:
+            self.weak_ticks += 1
+        else:
+            self.assigned_avg = 0.9 * self.assigned_avg + 0.1 * assigned
+            self.weak_ticks = 0
+        if burst:
+            self.burst_ticks = 5  # look for a step for the next ticks too: it may not be over
+        elif self.burst_ticks:
+            self.burst_ticks -= 1
+        if not (self.burst_ticks or self.weak_ticks >= 5):
+            return False  # a few quiet ticks are chance: stars in a hold fire in bursts
+        # right after a burst, the ON events of the last 10 ms (the field's new place);
+        # while the stars stay silent, all free events over up to ``memory_ms``
+        if self.burst_ticks:
+            ev = self._recent_free(t_us - 10_000, on_only=True)
+        else:
+            span_us = min(10_000 * self.weak_ticks, int(self.s.memory_ms * 1000))
+            ev = self._recent_free(t_us - span_us, on_only=False)
+        if ev[0].size < 8:
+            return False
+        match = self._match(ev, confirmed)
+        if match is not None and self.burst_ticks and match.score < 2 * self.ctr[k.N_CORE_ON]:
+            match = None  # the stars where the filter has them still explain more ON events
+        if match is None:
+            if self.weak_ticks > 200:  # long lost: forget the past average
+                self.assigned_avg *= 0.5
+            return False
+        # the blobs may be caught mid-step: the filter starts open, the events then pull it in
+        v = self.kf[[k.VX, k.VY]].copy()  # a step's motion is over; a harmonic's goes on
+        self._restart_filter(self.kf[[k.TX, k.TY]] + match.t, 1.0, t_us)
+        self.kf[k.VX], self.kf[k.VY] = v
+        self._clear_free()
+        self.jumps += 1
+        self.weak_ticks = self.burst_ticks = 0
+        return True
+
+    def _recent_free(self, since_us: int, on_only: bool):
+        """The free events since ``since_us``; ``on_only``: ON events, where the stars are
+        now (after a step, the pixels they left keep firing OFF events for tens of ms)."""
+        tail, head = int(self.ctr[k.FREE_TAIL]), int(self.ctr[k.FREE_HEAD])
+        first = tail + int(np.searchsorted(self._ring_times(tail, head), since_us))
+        idx = np.arange(first, head) % self.ring_t.size
+        if on_only:
+            idx = idx[self.ring_p[idx] > 0]
+        return self.ring_x[idx], self.ring_y[idx], self.ring_t[idx]
+
+    def _ring_times(self, tail: int, head: int) -> np.ndarray:
+        cap = self.ring_t.size
+        a, b = tail % cap, head % cap
+        if head - tail == 0:
+            return self.ring_t[:0]
+        if a < b:
+            return self.ring_t[a:b]
+        return np.concatenate([self.ring_t[a:], self.ring_t[:b]])
+
+    def _match(self, ev, confirmed: np.ndarray):
+        x, y, t = ev
+        flat = y.astype(np.int64) * self.s.width + x
+        pix, inv = np.unique(flat, return_inverse=True)
+        cnt = np.bincount(inv).astype(np.float64)
+        t_mean = np.bincount(inv, weights=t.astype(np.float64)) / cnt
+        # a blob must stand out of the free events' density over 3 x 3 cells
+        noise = 9 * x.size / self._cells_on_sensor()
+        threshold = 6.0 + noise + 5 * np.sqrt(noise)
+        blobs = find_blobs(pix % self.s.width, pix // self.s.width, cnt, t_mean, self.s.width,
+                           self.s.height, k.CELL_PX, 5.0, threshold)  # fmt: skip
+        blobs = blobs[blobs["n_pixels"] >= 3]
+        if blobs.size < 2:
+            return None
+        det = np.column_stack([blobs["x"], blobs["y"]])
+        stars = self.star_m[confirmed] + self.kf[[k.TX, k.TY]]
+        m = best_translation(det, blobs["weight"], stars, np.zeros(2), self.s.search_px, 1.5, 0.05)
+        need = min(max(self.s.min_stars, int(0.4 * stars.shape[0])), stars.shape[0])
+        if m is None or m.map_idx.size < need:
+            return None
+        if float(np.hypot(*m.t)) < max(2.0, 0.5 * self.gate_px):
+            return None  # where it was: no step
+        return m
+
+    def _clear_free(self) -> None:
+        k.expire_free(np.iinfo(np.int64).max, self.ctr, self.grid, self.ring_cell,
+                      self.ring_dx, self.ring_dy, self.ring_t)  # fmt: skip
+
+    # -- the ring of free events ----------------------------------------------------------
+    def _alloc_ring(self, cap: int) -> None:
+        self.ring_cell = np.zeros(cap, np.int64)
+        self.ring_dx = np.zeros(cap, np.float32)
+        self.ring_dy = np.zeros(cap, np.float32)
+        self.ring_x = np.zeros(cap, np.int16)
+        self.ring_y = np.zeros(cap, np.int16)
+        self.ring_p = np.zeros(cap, np.int8)
+        self.ring_t = np.zeros(cap, np.int64)
+
+    def _ring(self) -> tuple:
+        return (self.ring_cell, self.ring_dx, self.ring_dy, self.ring_x, self.ring_y,
+                self.ring_p, self.ring_t)  # fmt: skip
+
+    def _ensure_ring(self, n_new: int) -> None:
+        tail, head = int(self.ctr[k.FREE_TAIL]), int(self.ctr[k.FREE_HEAD])
+        cap = self.ring_t.size
+        if head - tail + n_new <= cap:
+            return
+        order = np.arange(tail, head) % cap
+        old = [a[order] for a in self._ring()]
+        self._alloc_ring(_pow2(head - tail + n_new))
+        for a, v in zip(self._ring(), old, strict=True):
+            a[: v.size] = v
+        self.ctr[k.FREE_TAIL], self.ctr[k.FREE_HEAD] = 0, head - tail
+
+
+def _pow2(n: int) -> int:
+    return 1 << max(int(n - 1).bit_length(), 4)
+
+
+def _cov4(kf: np.ndarray) -> np.ndarray:
+    c = np.zeros((4, 4))
+    for a, b in ((0, 2), (1, 3)):
+        c[a, a], c[a, b], c[b, a], c[b, b] = kf[k.P00], kf[k.P01], kf[k.P01], kf[k.P11]
+    return c

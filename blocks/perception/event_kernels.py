@@ -1,0 +1,273 @@
+"""The compiled per-event loop of the event-driven star tracker (``event_core.py``).
+
+One pass over a tick's new events, each touched once: hot-pixel counting, the translation
+predicted at the event's own time, the event assigned to the map star whose gate it falls
+in (an asynchronous Kalman update of the translation, or the mean of a star on probation)
+or else added to the motion-compensated grid of free events, where stars are born. The
+grid and the star lookup live in map coordinates (sensor position minus the translation),
+so a star that moves on the sensor stays in one place there: events from a slewing field
+accumulate as sharply as from a still one. Both grids wrap (power-of-two sizes), so their
+cost never depends on how far the field has moved. Compiled with numba on first use and
+cached on disk.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+CELL_PX = 4  # the grids' cell: a star's core fits in 3 x 3 cells
+# slots of the float state vector ``kf``
+TX, TY, VX, VY, P00, P01, P11, T_KF, Q, R, GATE2, MARGIN, R_RATE, QS, TAU, CORE2 = range(16)
+# slots of the integer counters ``ctr``
+N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, N_CORE_ON = range(8)
+_NB_DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
+_NB_DY = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
+
+
+# a pixel's hot-pixel word: events in its current (bits 0-11) and previous (12-23) epochs,
+# the epoch (24-30, modulo 128) and the hot flag (31): one memory access per event
+_COUNT = 0xFFF
+_HOT = 1 << 31
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _recent(word, e):
+    """A pixel's events in its current and previous epochs, as of epoch ``e``."""
+    stored = (word >> 24) & 127
+    if stored == e & 127:
+        return (word & _COUNT) + ((word >> 12) & _COUNT)
+    if stored == (e - 1) & 127:
+        return word & _COUNT
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def process_events(
+    xs, ys, ps, ts, width, height, update,  # events (time order) and the sensor
+    hot, epoch_us, hot_min, hot_ratio,  # hot pixels (a word each)
+    kf, ctr,  # the translation filter and the counters
+    star_cell, star_m, star_state, star_sum, star_n, star_last, star_tick,  # the map
+    grid, grid_mask_x, grid_mask_y, grid_w,  # free events, map coordinates
+    ring_cell, ring_dx, ring_dy, ring_x, ring_y, ring_p, ring_t,  # free events, time order
+    cand, spawn_min,  # cells where a star may be born
+):  # fmt: skip
+    """Process the events (in time order); ``update`` False (a flash) only counts them."""
+    cap = ring_t.shape[0]
+    for i in range(xs.shape[0]):
+        x, y, t = np.int64(xs[i]), np.int64(ys[i]), np.int64(ts[i])
+        pix = y * width + x
+        e = t // epoch_us
+        # hot pixels: counts over two epochs; a pixel is hot when it fires far more often
+        # than its busiest neighbour (a star lights several pixels together)
+        word = np.int64(hot[pix])
+        stored = (word >> 24) & 127
+        if stored == e & 127:
+            cur, prev = word & _COUNT, (word >> 12) & _COUNT
+        elif stored == (e - 1) & 127:
+            cur, prev = 0, word & _COUNT
+        else:
+            cur, prev = 0, 0
+        cur = min(cur + 1, _COUNT)
+        busiest = np.int64(0)
+        c = cur + prev
+        flag = word & _HOT
+        if flag:
+            if c < hot_min // 2:
+                flag = np.int64(0)
+        elif c >= hot_min and (c & 3) == 0:
+            for k in range(8):
+                nx, ny = x + _NB_DX[k], y + _NB_DY[k]
+                if 0 <= nx < width and 0 <= ny < height:
+                    busiest = max(busiest, _recent(np.int64(hot[ny * width + nx]), e))
+                    if busiest * hot_ratio >= c:
+                        break
+            if c > hot_ratio * busiest:
+                flag = _HOT
+        hot[pix] = flag | ((e & 127) << 24) | (prev << 12) | cur
+        if flag:
+            ctr[N_HOT] += 1
+            continue
+        if not update:
+            continue
+        # the translation at this event's time (constant velocity; the 2 x 2 covariance is
+        # the same for both axes: same model, same measurement noise)
+        predict(kf, t)
+        qx, qy = x - kf[TX], y - kf[TY]  # map coordinates
+        cx, cy = math.floor(qx / CELL_PX), math.floor(qy / CELL_PX)
+        cell = (cx & grid_mask_x) + (cy & grid_mask_y) * grid_w
+        s = star_cell[cell]
+        if s >= 0:
+            dx, dy = qx - star_m[s, 0], qy - star_m[s, 1]
+            if dx * dx + dy * dy <= kf[GATE2]:
+                star_last[s] = t
+                star_tick[s] += 1
+                if star_state[s] == 2:
+                    ctr[N_ASSIGNED] += 1
+                    # ON events close to the star: it is (still) where the filter has it
+                    ctr[N_CORE_ON] += ps[i] > 0 and dx * dx + dy * dy <= kf[CORE2]
+                    sx, sy = star_m[s, 0] + kf[TX], star_m[s, 1] + kf[TY]
+                    m = kf[MARGIN]
+                    if m <= sx <= width - 1 - m and m <= sy <= height - 1 - m:
+                        star_sum[s, 0] += dx  # the star's innovations: its map error
+                        star_sum[s, 1] += dy
+                        star_n[s] += 1
+                        _update(kf, dx, dy)
+                        ctr[N_UPDATES] += 1
+                else:
+                    star_sum[s, 0] += qx
+                    star_sum[s, 1] += qy
+                    star_n[s] += 1
+                continue
+        # a free event: into the grid and the ring (the ring lets it leave again)
+        ctr[N_FREE] += 1
+        ox, oy = qx - cx * CELL_PX, qy - cy * CELL_PX
+        grid[cell, 0] += 1.0
+        grid[cell, 1] += ox
+        grid[cell, 2] += oy
+        head = ctr[FREE_HEAD]
+        j = head % cap
+        ring_cell[j], ring_dx[j], ring_dy[j] = cell, ox, oy
+        ring_x[j], ring_y[j], ring_p[j], ring_t[j] = x, y, ps[i], t
+        ctr[FREE_HEAD] = head + 1
+        if grid[cell, 0] * 9 >= spawn_min and ctr[N_CAND] < cand.shape[0]:
+            total = 0.0
+            for ddy in range(-1, 2):
+                for ddx in range(-1, 2):
+                    c = ((cx + ddx) & grid_mask_x) + ((cy + ddy) & grid_mask_y) * grid_w
+                    total += grid[c, 0]
+            if total >= spawn_min:
+                k = ctr[N_CAND]
+                cand[k, 0], cand[k, 1] = cx, cy
+                ctr[N_CAND] = k + 1
+
+
+@njit(cache=True, nogil=True)
+def predict(kf, t):
+    """The translation at time ``t`` (us): velocity decaying with time constant TAU (s), so
+    that a velocity the events no longer confirm (a hold, a pause of the events) cannot
+    carry the estimate away; the 2 x 2 covariance is shared by both axes (same model, same
+    measurement noise)."""
+    dt = (t - kf[T_KF]) * 1e-6
+    if dt <= 0:
+        return
+    a = 1.0 / (1.0 + dt / kf[TAU])  # exp(-dt / tau), to first order and always stable
+    b = dt * (1.0 + a) / 2
+    kf[TX] += kf[VX] * b
+    kf[TY] += kf[VY] * b
+    kf[VX] *= a
+    kf[VY] *= a
+    p00, p01, p11, q = kf[P00], kf[P01], kf[P11], kf[Q] * kf[QS]
+    kf[P00] = p00 + 2 * b * p01 + b * b * p11 + q * dt * dt * dt / 3
+    kf[P01] = a * (p01 + b * p11) + q * dt * dt / 2
+    kf[P11] = a * a * p11 + q * dt
+    kf[T_KF] = t
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _update(kf, dx, dy):
+    """One event's Kalman update: innovation (dx, dy), both axes with the shared covariance;
+    the measurement noise follows the innovations (an event is where the star's light fell,
+    within its spread)."""
+    s = kf[P00] + kf[R]
+    k0, k1 = kf[P00] / s, kf[P01] / s
+    kf[TX] += k0 * dx
+    kf[TY] += k0 * dy
+    kf[VX] += k1 * dx
+    kf[VY] += k1 * dy
+    p00, p01 = kf[P00], kf[P01]
+    kf[P00] = p00 - k0 * p00
+    kf[P01] = p01 - k0 * p01
+    kf[P11] = kf[P11] - k1 * p01
+    a = kf[R_RATE]  # the measurement noise: a star's spread
+    kf[R] = (1 - a) * kf[R] + a * max(0.5 * (dx * dx + dy * dy) - p00, 0.05)
+
+
+@njit(cache=True, nogil=True)
+def expire_free(before_us, ctr, grid, ring_cell, ring_dx, ring_dy, ring_t):
+    """Free events older than ``before_us`` leave the grid (the ring is in time order)."""
+    cap = ring_t.shape[0]
+    tail, head = ctr[FREE_TAIL], ctr[FREE_HEAD]
+    while tail < head:
+        j = tail % cap
+        if ring_t[j] >= before_us:
+            break
+        c = ring_cell[j]
+        grid[c, 0] -= 1.0
+        grid[c, 1] -= ring_dx[j]
+        grid[c, 2] -= ring_dy[j]
+        if grid[c, 0] < 0.5:  # empty: clear the sums' rounding
+            grid[c, 0] = grid[c, 1] = grid[c, 2] = 0.0
+        tail += 1
+    ctr[FREE_TAIL] = tail
+
+
+@njit(cache=True, nogil=True)
+def patch(grid, cx, cy, half, grid_mask_x, grid_mask_y, grid_w):
+    """Events and map-coordinate centroid of the (2 half + 1)^2 cells around (cx, cy)."""
+    n = sx = sy = 0.0
+    for ddy in range(-half, half + 1):
+        for ddx in range(-half, half + 1):
+            c = ((cx + ddx) & grid_mask_x) + ((cy + ddy) & grid_mask_y) * grid_w
+            w = grid[c, 0]
+            if w > 0:
+                n += w
+                sx += grid[c, 1] + w * (cx + ddx) * CELL_PX
+                sy += grid[c, 2] + w * (cy + ddy) * CELL_PX
+    if n <= 0:
+        return 0.0, 0.0, 0.0
+    return n, sx / n, sy / n
+
+
+@njit(cache=True, nogil=True)
+def choose_births(cand, n_cand, grid, mask, grid_w, star_m, star_state, tx, ty,
+                  width, height, margin, sep2, background, out):  # fmt: skip
+    """New stars among the candidate cells: a 3 x 3 patch of free events that stands out of
+    the background and twice out of the ring of cells around it (a flash or a streak lifts
+    the ring too), re-centred on its centroid, on the sensor and ``sep2`` (squared px) from
+    every star and every other birth. Writes their map positions to ``out``; returns how many."""
+    born = 0
+    for i in range(n_cand):
+        cx, cy = cand[i, 0], cand[i, 1]
+        n3, mx, my = patch(grid, cx, cy, 1, mask, mask, grid_w)
+        n5, _, _ = patch(grid, cx, cy, 2, mask, mask, grid_w)
+        if n3 < 12 or n3 / 9 < 2.0 * (n5 - n3) / 16 + background / 9:
+            continue
+        n3, mx, my = patch(grid, math.floor(mx / CELL_PX), math.floor(my / CELL_PX), 1, mask,
+                           mask, grid_w)  # fmt: skip
+        sx, sy = mx + tx, my + ty
+        if not (margin <= sx <= width - 1 - margin and margin <= sy <= height - 1 - margin):
+            continue
+        near = False
+        for j in range(star_m.shape[0]):
+            if star_state[j] > 0:
+                if (star_m[j, 0] - mx) ** 2 + (star_m[j, 1] - my) ** 2 < sep2:
+                    near = True
+                    break
+        for j in range(born):
+            if (out[j, 0] - mx) ** 2 + (out[j, 1] - my) ** 2 < sep2:
+                near = True
+                break
+        if near:
+            continue
+        out[born, 0], out[born, 1] = mx, my
+        born += 1
+        if born == out.shape[0]:
+            break
+    return born
+
+
+@njit(cache=True, nogil=True)
+def mark_star(star_cell, j, mx, my, gate, mask, grid_w, on):
+    """Mark (``on``) or unmark the cells star ``j``'s gate covers around (mx, my)."""
+    x0, x1 = math.floor((mx - gate) / CELL_PX), math.floor((mx + gate) / CELL_PX)
+    y0, y1 = math.floor((my - gate) / CELL_PX), math.floor((my + gate) / CELL_PX)
+    for cy in range(y0, y1 + 1):
+        for cx in range(x0, x1 + 1):
+            c = (cx & mask) + (cy & mask) * grid_w
+            if on and star_cell[c] < 0:
+                star_cell[c] = j
+            elif not on and star_cell[c] == j:
+                star_cell[c] = -1
