@@ -55,15 +55,22 @@ class BlockHarness:
         seed: int = 0,
         out_dir: Path | None = None,
         start: bool = True,
+        outputs: tuple[str, ...] | None = None,
     ) -> None:
+        """``outputs``: the ports to capture (default all); the others stay unconnected, as
+        in a graph that does not wire them (blocks skip work for unconnected outputs)."""
         if out_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="ultrafine-harness-")
             out_dir = Path(self._tmp.name)
         self.context = _HarnessContext(seed, Path(out_dir))
         self.block = cls(name, params or {}, context=self.context)
+        unknown = set(outputs or ()) - set(cls.OUTPUTS)
+        if unknown:
+            raise KeyError(f"{cls.__name__} has no outputs {sorted(unknown)}")
         self.outputs: dict[str, list[Message]] = {port: [] for port in cls.OUTPUTS}
         for port, bound in self.block._outputs.items():
-            bound.connect(self.outputs[port].append)
+            if outputs is None or port in outputs:
+                bound.connect(self.outputs[port].append)
         self.started = False
         if start:
             self.start()

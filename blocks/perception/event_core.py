@@ -86,7 +86,10 @@ class TrackerCore:
         self.star_cell = np.full(gw * gw, -1, np.int16)
         self.star_m = np.zeros((MAX_STARS, 2))
         self.star_state = np.zeros(MAX_STARS, np.int8)  # 0 free slot, 1 probation, 2 confirmed
-        self.star_sum = np.zeros((MAX_STARS, 2))
+        # probation: sums of x, y, t, t^2, x t, y t (t in s from the star's birth, star_t0);
+        # confirmed: the tick's summed innovations in the first two
+        self.star_sum = np.zeros((MAX_STARS, 6))
+        self.star_t0 = np.zeros(MAX_STARS, np.int64)
         self.star_n = np.zeros(MAX_STARS, np.int64)
         self.star_last = np.zeros(MAX_STARS, np.int64)
         self.star_tick = np.zeros(MAX_STARS, np.int64)
@@ -113,7 +116,7 @@ class TrackerCore:
         self.last_t = 0
         self.origin_t_us = None
         self.jumps = self.weak_ticks = 0
-        self.free_avg = 0.0
+        self.free_avg = 0.0  # free events per tick, a running mean over the ticks
         self.biased_ticks = 0
         self.burst_ticks = 0  # ticks left to look for a step after a burst of free events
 
@@ -143,7 +146,7 @@ class TrackerCore:
                 self.hot, self.epoch_us,
                 self.hot_min, s.hot_ratio, self.kf, self.ctr,
                 self.star_cell, self.star_m, self.star_state, self.star_sum, self.star_n,
-                self.star_last, self.star_tick,
+                self.star_last, self.star_tick, self.star_t0,
                 self.grid, self.mask, self.mask, self.grid_w,
                 self.ring_cell, self.ring_dx, self.ring_dy, self.ring_x, self.ring_y,
                 self.ring_p, self.ring_t, self.cand, spawn_min,
@@ -190,7 +193,7 @@ class TrackerCore:
         if n < 10:
             return
         c = self.star_state == 2
-        d = self.star_sum[c].sum(axis=0)
+        d = self.star_sum[c, :2].sum(axis=0)
         z = float(d @ d) / (2 * n * self.kf[k.R])  # about chi-square(2) / 2 when unbiased
         top = self.s.q_max_px2_s3 / self.s.q_px2_s3
         self.biased_ticks = self.biased_ticks + 1 if z > 4.0 else 0
@@ -221,6 +224,7 @@ class TrackerCore:
         for j, (mx, my) in zip(np.flatnonzero(self.star_state == 0), out[:born], strict=False):
             self.star_state[j], self.star_m[j] = 1, (mx, my)
             self.star_sum[j], self.star_n[j], self.star_last[j] = 0.0, 0, self.kf[k.T_KF]
+            self.star_t0[j] = self.kf[k.T_KF]
             self._mark(j)
 
     def _refine(self) -> None:
@@ -231,7 +235,7 @@ class TrackerCore:
         c = np.flatnonzero((self.star_state == 2) & (self.star_n > 0))
         if c.size < 2:
             return
-        n, d = self.star_n[c].astype(np.float64), self.star_sum[c]
+        n, d = self.star_n[c].astype(np.float64), self.star_sum[c, :2]
         mean = d.sum(axis=0) / n.sum()
         self.star_err[c] += d - n[:, None] * mean
         self.star_err_n[c] += n
@@ -248,24 +252,64 @@ class TrackerCore:
         s = self.s
         self._refine()
         probation = np.flatnonzero(self.star_state == 1)
-        for j in probation[self.star_n[probation] >= 5]:
+        fits = {int(j): self._fit(j, t_us) for j in probation[self.star_n[probation] >= 5]}
+        for j, (pos, _vel, _w) in fits.items():
             self._unmark(j)
-            self.star_m[j] = self.star_sum[j] / self.star_n[j]
+            # before the origin the filter stands still: a star moves in map coordinates too
+            mean = self.star_sum[j, :2] / self.star_n[j]
+            self.star_m[j] = pos if self.origin_t_us is None else mean
             self._mark(j)
         ready = probation[self.star_n[probation] >= s.confirm_events]
         if not confirm:
             ready = ready[:0]
         if self.origin_t_us is None:
-            # the origin: min_stars stars at once, all measured while the filter stood still
             if t_us < self.origin_after_us or ready.size < s.min_stars:
-                ready = ready[:0]
-            else:
-                self.origin_t_us = t_us
-                self._restart_filter(np.zeros(2), 0.05, int(self.kf[k.T_KF]))
+                return self._drop(t_us)
+            self._take_origin(ready, fits, t_us)
         for j in ready:
             self.star_state[j] = 2
             self.star_m0[j], self.star_err[j], self.star_err_n[j] = self.star_m[j], 0.0, 0.0
             self.star_sum[j], self.star_n[j] = 0.0, 0
+        self._drop(t_us)
+
+    def _fit(self, j: int, t_us: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """A probation star's position at ``t_us`` and velocity (px/s) from its events, by
+        least squares, and the weight of the velocity (events x time spread^2)."""
+        n = float(self.star_n[j])
+        sx, sy, st, stt, sxt, syt = self.star_sum[j]
+        mean, t_bar = np.array([sx, sy]) / n, st / n
+        var_t = stt / n - t_bar * t_bar
+        vel = np.zeros(2)
+        if var_t > 1e-6:  # events over more than ~1 ms
+            vel = (np.array([sxt, syt]) / n - mean * t_bar) / var_t
+        now = (t_us - self.star_t0[j]) * 1e-6
+        return mean + vel * (now - t_bar), vel, n * max(var_t, 0.0)
+
+    def _take_origin(self, ready: np.ndarray, fits: dict, t_us: int) -> None:
+        """The map's origin: the ready stars where they were at their events' mean time
+        t0 (each star's mean, moved along the stars' common fitted velocity by the little
+        its own mean time differs from t0), and the filter started at ``t_us`` where that
+        velocity has taken the field since (a prediction the events then correct; an error
+        in the map itself would stay). Stars not yet ready start their probation again."""
+        w = np.array([fits[int(j)][2] for j in ready])
+        vel = np.array([fits[int(j)][1] for j in ready])
+        common = (w[:, None] * vel).sum(axis=0) / w.sum() if w.sum() > 0 else np.zeros(2)
+        n = self.star_n[ready].astype(np.float64)
+        t_bar = self.star_t0[ready] + 1e6 * self.star_sum[ready, 2] / n  # us
+        t0 = float((n * t_bar).sum() / n.sum())
+        for j, tb in zip(ready, t_bar, strict=True):
+            self._unmark(j)
+            self.star_m[j] = self.star_sum[j, :2] / self.star_n[j] + common * (t0 - tb) / 1e6
+            self._mark(j)
+        self.origin_t_us = int(round(t0))
+        self._restart_filter(common * (t_us - t0) / 1e6, 0.05, t_us)
+        self.kf[k.VX], self.kf[k.VY] = common
+        for j in np.setdiff1d(np.flatnonzero(self.star_state == 1), ready):
+            self.star_sum[j], self.star_n[j], self.star_t0[j] = 0.0, 0, t_us
+
+    def _drop(self, t_us: int) -> None:
+        """Silent stars and stars off the sensor leave the map."""
+        s = self.s
         used = np.flatnonzero(self.star_state > 0)
         on = self.star_m[used] + self.kf[[k.TX, k.TY]]
         g = s.gate_px
@@ -309,13 +353,11 @@ class TrackerCore:
         """A step: the confirmed stars' events stop while free ones appear. The free events
         of the last 10 ms, as blobs, matched to the map on the sensor give the new
         translation; the filter restarts there with zero velocity."""
+        free = int(self.ctr[k.N_FREE])
+        burst = self._free_burst(free)
         if self.origin_t_us is None or not confirmed.any():
             return False
-        free = int(self.ctr[k.N_FREE])
-        burst = free > self.free_avg + 5 * np.sqrt(self.free_avg) + 20  # a step lights paths
         weak = assigned < 0.3 * self.assigned_avg and free > assigned
-        if not burst:
-            self.free_avg = 0.9 * self.free_avg + 0.1 * free
         if weak:
             self.weak_ticks += 1
         else:
@@ -325,8 +367,10 @@ class TrackerCore:
             self.burst_ticks = 5  # look for a step for the next ticks too: it may not be over
         elif self.burst_ticks:
             self.burst_ticks -= 1
-        if not (self.burst_ticks or self.weak_ticks >= 5):
-            return False  # a few quiet ticks are chance: stars in a hold fire in bursts
+        # a few quiet ticks are chance (stars in a hold fire in bursts): a long silence is
+        # looked into every 5th tick
+        if not (self.burst_ticks or (self.weak_ticks and self.weak_ticks % 5 == 0)):
+            return False
         # right after a burst, the ON events of the last 10 ms (the field's new place);
         # while the stars stay silent, all free events over up to ``memory_ms``
         if self.burst_ticks:
@@ -351,6 +395,17 @@ class TrackerCore:
         self.jumps += 1
         self.weak_ticks = self.burst_ticks = 0
         return True
+
+    def _free_burst(self, free: int) -> bool:
+        """Whether this tick's free events are far above their running mean (a step lights
+        the stars' paths); the mean follows every tick, slowly through a burst (a denser sky
+        than before is soon the norm)."""
+        if self.ticks <= 1:
+            self.free_avg = float(free)
+        burst = free > self.free_avg + 5 * np.sqrt(self.free_avg) + 20
+        a = 0.01 if burst else 0.1
+        self.free_avg = (1 - a) * self.free_avg + a * free
+        return burst
 
     def _recent_free(self, since_us: int, on_only: bool):
         """The free events since ``since_us``; ``on_only``: ON events, where the stars are

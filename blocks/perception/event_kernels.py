@@ -49,7 +49,7 @@ def process_events(
     xs, ys, ps, ts, width, height, update,  # events (time order) and the sensor
     hot, epoch_us, hot_min, hot_ratio,  # hot pixels (a word each)
     kf, ctr,  # the translation filter and the counters
-    star_cell, star_m, star_state, star_sum, star_n, star_last, star_tick,  # the map
+    star_cell, star_m, star_state, star_sum, star_n, star_last, star_tick, star_t0,  # the map
     grid, grid_mask_x, grid_mask_y, grid_w,  # free events, map coordinates
     ring_cell, ring_dx, ring_dy, ring_x, ring_y, ring_p, ring_t,  # free events, time order
     cand, spawn_min,  # cells where a star may be born
@@ -116,9 +116,14 @@ def process_events(
                         star_n[s] += 1
                         _update(kf, dx, dy)
                         ctr[N_UPDATES] += 1
-                else:
+                else:  # on probation: sums for its position and velocity (least squares)
+                    st = (t - star_t0[s]) * 1e-6
                     star_sum[s, 0] += qx
                     star_sum[s, 1] += qy
+                    star_sum[s, 2] += st
+                    star_sum[s, 3] += st * st
+                    star_sum[s, 4] += qx * st
+                    star_sum[s, 5] += qy * st
                     star_n[s] += 1
                 continue
         # a free event: into the grid and the ring (the ring lets it leave again)

@@ -81,8 +81,9 @@ class EventStarTracker(Block):
             state = "acquiring"
         else:
             state = "tracking" if r.valid else "lost"
-        stamp = int(round(r.t_us - self.latency_ms * 1000))
-        origin = core.origin_t_us or 0
+        lag_us = int(round(self.latency_ms * 1000))
+        stamp = r.t_us - lag_us
+        origin = core.origin_t_us - lag_us if core.origin_t_us is not None else 0
         self.state.publish(
             FilterState(
                 t_us=stamp,
