@@ -13,6 +13,10 @@
    The system time of a batch is the sum of its stages.
 4. For comparison the MedianFilter's ``opencv`` backend (dense ``cv2.medianBlur``) is timed on
    the same frames (the hot-pixel filter's output); it is not part of the system time.
+5. Perception v2, as ``graphs/replay-open-loop.yaml`` runs it (batcher -> EventStarTracker,
+   ``tools/perception_chain.py``), is timed per packet on the same packets, and the paper's
+   method (``tools/reference_pipeline.py``) on the same batches: the ratios against the
+   reference are v2's (the stages above are the paper's pipeline, kept for Table 5).
 
 Shares are the stage's median over the system's median, as the paper gives them (per batch
 the system time is at least each stage's, so a share lies between 0 and 1).
@@ -35,6 +39,7 @@ from ultrafine.blocks.sim.event_camera import EventCameraSim
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
+from ultrafine.tools.perception_chain import ReplayChain
 from ultrafine.tools.reference_pipeline import ReferenceTracker
 
 SEQUENCE_S = 35.0  # the paper's benchmark sequence
@@ -63,9 +68,11 @@ TARGETS: Targets = {
     "with_batcher_median_ms": ("system + batcher, median", "ms", None, "max"),
     "with_batcher_p99_ms": ("system + batcher, p99", "ms", None, "max"),
     "opencv_median_ms": ("median filter, OpenCV dense, median", "ms", None, "max"),
+    "v2_median_ms": ("perception v2 (+ batcher), median", "ms", None, "max"),
+    "v2_p99_ms": ("perception v2 (+ batcher), p99", "ms", None, "max"),
     "reference_median_ms": ("reference (paper method), median", "ms", None, "max"),
-    "reference_ratio": ("ours (+ batcher) / reference, median", "x", 0.05, "max"),
-    "p99_over_reference": ("ours (+ batcher) p99 / reference median", "x", 0.1, "max"),
+    "reference_ratio": ("v2 (+ batcher) / reference, median", "x", 0.05, "max"),
+    "p99_over_reference": ("v2 (+ batcher) p99 / reference median", "x", 0.1, "max"),
 }
 
 
@@ -194,6 +201,17 @@ def reference_ns(frames: list[EventFrame]) -> np.ndarray:
     return out
 
 
+def v2_ns(packets: list) -> np.ndarray:
+    """Perception v2 (batcher -> EventStarTracker) on the same packets: ns per packet."""
+    chain = ReplayChain(WINDOW_MS, TRACKER_PARAMS)
+    out = np.zeros(len(packets))
+    for i, pkt in enumerate(packets):
+        t0 = time.perf_counter_ns()
+        chain.window(pkt)
+        out[i] = time.perf_counter_ns() - t0
+    return out
+
+
 def _same_pixels(a: EventFrame, b: EventFrame) -> bool:
     key = lambda f: np.sort(f.y.astype(np.int64) * f.width + f.x)  # noqa: E731
     return len(a) == len(b) and np.array_equal(key(a), key(b))
@@ -237,8 +255,10 @@ def measure(quick: bool) -> tuple[dict[str, float], dict]:
         "reference_median_ms": _ms(ns["reference"], 50),
         "reference_p99_ms": _ms(ns["reference"], 99),
     }
-    values["reference_ratio"] = values["with_batcher_median_ms"] / values["reference_median_ms"]
-    values["p99_over_reference"] = values["with_batcher_p99_ms"] / values["reference_median_ms"]
+    v2 = v2_ns(packets)
+    values["v2_median_ms"], values["v2_p99_ms"] = _ms(v2, 50), _ms(v2, 99)
+    values["reference_ratio"] = values["v2_median_ms"] / values["reference_median_ms"]
+    values["p99_over_reference"] = values["v2_p99_ms"] / values["reference_median_ms"]
     for stage in STAGES:
         values[f"{stage}_median_ms"] = _ms(ns[stage], 50)
         values[f"{stage}_p99_ms"] = _ms(ns[stage], 99)
@@ -317,11 +337,13 @@ def report(values: dict[str, float], counts: dict, host: dict, vers: dict) -> st
         f"{counts['batches']} batches",
         f"speed-up over the paper's desktop: {DESKTOP_MS / v['system_median_ms']:.1f}x "
         "(target >= 10x)",
+        f"perception v2 (batcher -> EventStarTracker, the replay graph's): "
+        f"{v['v2_median_ms']:.3f} ms median, {v['v2_p99_ms']:.3f} ms p99 per batch",
         f"against the paper's method on the same batches, same run "
         f"(tools/reference_pipeline.py: dense frame, OpenCV median, connected components, "
-        f"RANSAC, Kalman filter): {v['reference_median_ms']:.3f} ms median, ours + batcher "
-        f"{v['reference_ratio']:.3f}x of it (target <= 0.05), our p99 "
-        f"{v['p99_over_reference']:.3f}x its median (target <= 0.1)",
+        f"RANSAC, Kalman filter): {v['reference_median_ms']:.3f} ms median, v2 + batcher "
+        f"{v['reference_ratio']:.3f}x of it (target <= 0.05), its p99 "
+        f"{v['p99_over_reference']:.3f}x the reference's median (target <= 0.1)",
         "",
         f"{'measurement':<38}{'value':>9} {'':<4}{'target':<12}{'':>6}".rstrip(),
     ]

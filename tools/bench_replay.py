@@ -4,8 +4,9 @@ paper's method, on any event file, window by window.
 The file is cut into windows of ``--window-ms`` (file time from its first event, as
 ``graphs/replay-open-loop.yaml`` plays it). Each window goes through
 
-* ours: the replay graph's perception blocks with its defaults (batcher, hot pixels, median,
-  star detector, tracker, Kalman filter), each in a BlockHarness, wired by hand;
+* ours: the replay graph's perception blocks with its defaults (batcher, then perception
+  v2: EventStarTracker), each in a BlockHarness, wired by hand
+  (``tools/perception_chain.py``);
 * the reference (tools/reference_pipeline.py): a dense event frame, OpenCV median,
   connected components, nearest neighbour with RANSAC, a constant-velocity Kalman filter;
 
@@ -28,8 +29,8 @@ from ultrafine.blocks.io.reader import open_events
 from ultrafine.blocks.io.truth_csv import read_truth_csv
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
 from ultrafine.runtime.results import host_info, versions
-from ultrafine.tools.bench_pipeline import Pipeline
 from ultrafine.tools.benchkit import write_json
+from ultrafine.tools.perception_chain import ReplayChain
 from ultrafine.tools.reference_pipeline import ReferenceTracker
 from ultrafine.tools.replay_scores import SKIP_S, floor_rmse, score
 
@@ -65,8 +66,7 @@ def measure(path: str, window_ms: float) -> dict:
     for size, start, ev in windows(path, window_us):
         if ours is None:
             t_origin = start  # graph time 0, as the replay graph plays the file
-            ours = Pipeline(window_ms=window_ms, tracker_params={"origin_after_s": SKIP_S},
-                            width=size[0], height=size[1])  # fmt: skip
+            ours = ReplayChain(window_ms, {"origin_after_s": SKIP_S})
             ref = ReferenceTracker(*size)
         ev = ev.copy()
         ev["t"] -= t_origin

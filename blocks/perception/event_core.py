@@ -41,7 +41,7 @@ class CoreSettings:
     q_px2_s3: float = 20.0
     q_max_px2_s3: float = 2.0e3
     memory_ms: float = 100.0
-    velocity_tau_ms: float = 50.0
+    velocity_tau_ms: float = 500.0
     confirm_events: int = 20
     drop_ms: float = 1000.0
     min_stars: int = 3

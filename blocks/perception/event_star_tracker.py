@@ -31,7 +31,7 @@ class EventStarTracker(Block):
                      unit="px^2/s^3", gt=0)  # fmt: skip
     q_max_px2_s3 = Param(2.0e3, doc="most process noise, while the events show the field "
                          "outrunning the model", unit="px^2/s^3", gt=0)  # fmt: skip
-    velocity_tau_ms = Param(50.0, doc="a velocity the events stop confirming decays with this "
+    velocity_tau_ms = Param(500.0, doc="a velocity the events stop confirming decays with this "
                             "time constant (no drift in a hold)", unit="ms", gt=0)  # fmt: skip
     memory_ms = Param(100.0, doc="how long events of no star are kept to find new stars",
                       unit="ms", gt=1, max=5000)  # fmt: skip

@@ -57,7 +57,7 @@ def estimates(rows):
     return [(r["est_x_px"], r["est_y_px"]) for r in rows]
 
 
-def test_the_replay_tracks_as_the_simulator_run_directly(repo, tmp_path, recorded):
+def test_the_replay_tracks_what_the_simulator_recorded(repo, tmp_path, recorded):
     events, truth = recorded
     direct, d_rows = run(
         repo, "sim-open-loop.yaml", tmp_path / "d", DURATION, "evaluation.truth_kind=total"
@@ -69,13 +69,15 @@ def test_the_replay_tracks_as_the_simulator_run_directly(repo, tmp_path, recorde
         f"events={events}",
         f"truth={truth}",
         "latency_ms=35",
+        "window_ms=100",
     )
-    # the same events into the same blocks: the same estimates, row for row
-    assert len(r_rows) == len(d_rows) == 34 and estimates(r_rows) == estimates(d_rows)
+    # the same events reach both trackers (the replay's is perception v2, the simulator
+    # graph's the paper's pipeline), each estimate stamped at its window's end less the
+    # latency calibration, and both track to a couple of arcsec from the map origin on
     assert replay["events"] == direct["events"] and replay["tracked_fraction"] == 1.0
-    for key in ("rmse_arcsec", "rmse_x_arcsec", "rmse_y_arcsec", "max_error_arcsec"):
-        assert replay[key] == pytest.approx(direct[key], rel=1e-5)  # truth CSV to 1e-6 px
-    assert replay["rmse_arcsec"] < 2.0
+    assert len(r_rows) == replay["scored"] == len(d_rows) == 34
+    assert [int(r["t_us"]) % 100_000 for r in r_rows] == [100_000 - 35_000] * 34
+    assert replay["rmse_arcsec"] < 2.0 and direct["rmse_arcsec"] < 2.0
 
 
 def test_a_clock_that_started_long_before_gives_the_same_track(repo, tmp_path, recorded):
@@ -115,7 +117,8 @@ def test_without_truth_it_still_writes_the_trajectory(repo, tmp_path, recorded):
     events, _ = recorded
     m, rows = run(repo, "replay-open-loop.yaml", tmp_path / "r", f"events={events}", "truth=")
     assert m["tracked_fraction"] == 1.0 and m["scored"] == 0 and "rmse_arcsec" not in m
-    assert len(rows) == 34 and all(math.isnan(float(r["true_x_px"])) for r in rows)
+    assert len(rows) > 300 and all(math.isnan(float(r["true_x_px"])) for r in rows)
+    assert {int(b["t_us"]) - int(a["t_us"]) for a, b in zip(rows, rows[1:])} == {10_000}
 
 
 @pytest.mark.parametrize("name", ["evt3_pedestrians_head.raw", "evt3_gen41_sample.raw"])

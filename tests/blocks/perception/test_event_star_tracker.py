@@ -1,0 +1,195 @@
+"""EventStarTracker (perception v2) on synthetic event streams: stars whose events fall
+around their true positions, uniform noise, hot pixels, steps, flashes, other sensors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.blocks.messages.perception import EventBatch
+from ultrafine.blocks.perception.event_star_tracker import EventStarTracker
+from ultrafine.runtime.harness import BlockHarness
+
+TICK_US = 10_000
+
+
+def sky(rng, n_stars, width=1280, height=720):
+    margin = 40
+    return np.column_stack([rng.uniform(margin, width - margin, n_stars),
+                            rng.uniform(margin, height - margin, n_stars)])  # fmt: skip
+
+
+def events_of(rng, stars, shift, t0, t1, rate_hz=3000.0, noise_hz=20000.0, sigma=1.0,
+              width=1280, height=720, hot=()):  # fmt: skip
+    """Events in [t0, t1): each star's at its position + shift(t) with a Gaussian spread,
+    uniform noise, and hot pixels firing at 500 Hz each."""
+    span = (t1 - t0) / 1e6
+    parts = []
+    for s in stars:
+        n = rng.poisson(rate_hz * span)
+        t = rng.uniform(t0, t1, n)
+        d = shift(t)
+        parts.append((s[0] + d[:, 0] + rng.normal(0, sigma, n),
+                      s[1] + d[:, 1] + rng.normal(0, sigma, n), t))  # fmt: skip
+    n = rng.poisson(noise_hz * span)
+    parts.append((rng.uniform(0, width, n), rng.uniform(0, height, n), rng.uniform(t0, t1, n)))
+    for x, y in hot:
+        n = rng.poisson(500 * span)
+        parts.append((np.full(n, x + 0.5), np.full(n, y + 0.5), rng.uniform(t0, t1, n)))
+    x, y, t = (np.concatenate(v) for v in zip(*parts, strict=True))
+    keep = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+    ev = np.zeros(int(keep.sum()), EVENT_DTYPE)
+    ev["x"], ev["y"] = x[keep].astype(np.uint16), y[keep].astype(np.uint16)
+    ev["t"] = t[keep].astype(np.int64)
+    ev["p"] = rng.integers(0, 2, ev.size)
+    return ev[np.argsort(ev["t"], kind="stable")]
+
+
+def run(stream, ticks, params=None, width=1280, height=720, window_ticks=1):
+    """Feed ``ticks`` windows of ``stream(t0, t1)``; windows of ``window_ticks`` ticks slide
+    by one tick (their events overlap). Returns the published states."""
+    h = BlockHarness(EventStarTracker, params or {}, outputs=("state",))
+    history = []
+    for i in range(ticks):
+        t0, t1 = i * TICK_US, (i + 1) * TICK_US
+        history.append(stream(t0, t1))
+        ev = np.concatenate(history[-window_ticks:])
+        start = max(t1 - window_ticks * TICK_US, 0)
+        h.feed("events", EventBatch(t_us=t1, t_start_us=start, t_end_us=t1, width=width,
+                                    height=height, events=ev))  # fmt: skip
+    h.block.stop()
+    return h.outputs["state"], h.metrics
+
+
+def errors(states, truth, after_us=300_000):
+    """Estimate minus truth at each valid estimate after ``after_us``, less the mean."""
+    rows = [(s.t_us, s.x_px, s.y_px) for s in states if s.valid and s.t_us >= after_us]
+    a = np.array(rows)
+    err = a[:, 1:] - truth(a[:, 0])
+    return err - err.mean(axis=0), len(rows)
+
+
+def still(t):
+    return np.zeros((np.size(t), 2))
+
+
+def test_a_still_field_is_tracked_to_a_fraction_of_a_pixel():
+    rng = np.random.default_rng(1)
+    stars = sky(rng, 12)
+    states, _ = run(lambda a, b: events_of(rng, stars, still, a, b), 100)
+    err, n = errors(states, still)
+    assert n >= 60 and np.sqrt((err**2).sum(axis=1).mean()) < 0.1
+    assert states[-1].state == "tracking" and states[-1].map_stars >= 12
+
+
+def test_a_drift_is_followed_and_the_velocity_estimated():
+    rng = np.random.default_rng(2)
+    stars = sky(rng, 10)
+
+    def drift(t):  # 40 px/s in x, -20 px/s in y
+        t = np.asarray(t, dtype=float) / 1e6
+        return np.column_stack([40 * t, -20 * t])
+
+    states, _ = run(lambda a, b: events_of(rng, stars, drift, a, b), 150)
+    err, _ = errors(states, drift)
+    assert np.abs(err).max() < 0.5
+    last = states[-1]
+    assert last.vx_px_s == pytest.approx(40, abs=5) and last.vy_px_s == pytest.approx(-20, abs=5)
+
+
+def test_an_attitude_step_is_followed_without_overshoot():
+    rng = np.random.default_rng(3)
+    stars = sky(rng, 12)
+    step_us = 600_000
+
+    def jump(t):  # 9 px within 5 ms, then held
+        f = np.clip((np.asarray(t, dtype=float) - step_us) / 5000, 0, 1)
+        return np.column_stack([6 * f, -6.7 * f])
+
+    states, m = run(lambda a, b: events_of(rng, stars, jump, a, b), 120)
+    after = [s for s in states if s.valid and s.t_us >= step_us + 50_000]
+    before = [s for s in states if s.valid and s.t_us < step_us]
+    offset = np.array([before[-1].x_px, before[-1].y_px])  # the origin is the tracker's own
+    err = np.array([[s.x_px, s.y_px] for s in after]) - offset - jump(step_us + 10_000)
+    assert np.abs(err).max() < 0.5  # from 50 ms on: no overshoot, no ringing
+    assert m["block_jumps"] >= 1
+
+
+def test_a_flash_no_stars_and_too_few_stars_give_states_not_exceptions():
+    rng = np.random.default_rng(4)
+    stars = sky(rng, 2)
+
+    def stream(a, b):
+        if 300_000 <= a < 320_000:  # a flash: every pixel once
+            ev = np.zeros(1280 * 720, EVENT_DTYPE)
+            ev["x"], ev["y"] = np.tile(np.arange(1280), 720), np.repeat(np.arange(720), 1280)
+            ev["t"] = rng.integers(a, b, ev.size)
+            return ev[np.argsort(ev["t"], kind="stable")]
+        return events_of(rng, stars, still, a, b)
+
+    states, _ = run(stream, 60)
+    assert {s.state for s in states} == {"acquiring"} and not any(s.valid for s in states)
+    empty, _ = run(lambda a, b: np.zeros(0, EVENT_DTYPE), 20)
+    assert all(s.state == "acquiring" and not s.valid for s in empty)
+
+
+def test_a_star_field_that_disappears_is_lost_then_found_again():
+    rng = np.random.default_rng(5)
+    stars = sky(rng, 10)
+
+    def stream(a, b):
+        if 600_000 <= a < 900_000:
+            return events_of(rng, stars[:0], still, a, b)  # a cloud: noise only
+        return events_of(rng, stars, still, a, b)
+
+    states, _ = run(stream, 130)
+    by_time = {s.t_us: s for s in states}
+    assert by_time[850_000].state == "lost" and not by_time[850_000].valid
+    assert by_time[1_300_000].state == "tracking" and by_time[1_300_000].valid
+
+
+def test_hot_pixels_are_dropped_and_do_not_become_stars():
+    rng = np.random.default_rng(6)
+    stars = sky(rng, 8)
+    hot = [(100, 100), (640, 360), (1000, 600)]
+    states, m = run(lambda a, b: events_of(rng, stars, still, a, b, hot=hot), 80)
+    assert m["block_hot_pixel_events"] > 0.8 * 3 * 500 * 0.8
+    assert states[-1].map_stars == 8
+    err, _ = errors(states, still)
+    assert np.sqrt((err**2).sum(axis=1).mean()) < 0.1
+
+
+def test_another_sensor_geometry_works():
+    rng = np.random.default_rng(7)
+    stars = sky(rng, 8, 640, 480)
+
+    def drift(t):
+        t = np.asarray(t, dtype=float) / 1e6
+        return np.column_stack([15 * t, 10 * t])
+
+    states, _ = run(lambda a, b: events_of(rng, stars, drift, a, b, width=640, height=480,
+                                           noise_hz=5000), 100, width=640, height=480)  # fmt: skip
+    err, n = errors(states, drift)
+    assert n >= 60 and np.abs(err).max() < 0.5
+
+
+def test_sliding_windows_give_what_tiling_windows_give():
+    def stream_for(seed):
+        rng = np.random.default_rng(seed)
+        stars = sky(rng, 10)
+        return lambda a, b: events_of(rng, stars, still, a, b)
+
+    tiling, _ = run(stream_for(8), 60)
+    sliding, _ = run(stream_for(8), 60, window_ticks=20)  # 200 ms windows, 10 ms hop
+    assert [(s.t_us, s.x_px, s.y_px, s.valid) for s in sliding] == [
+        (s.t_us, s.x_px, s.y_px, s.valid) for s in tiling
+    ]
+
+
+def test_estimates_are_stamped_at_the_newest_events_less_the_latency():
+    rng = np.random.default_rng(9)
+    stars = sky(rng, 8)
+    states, _ = run(lambda a, b: events_of(rng, stars, still, a, b), 40, {"latency_ms": 35.0})
+    assert [s.t_us for s in states] == [(i + 1) * TICK_US - 35_000 for i in range(40)]
+    assert [s.t_end_us for s in states] == [(i + 1) * TICK_US for i in range(40)]
