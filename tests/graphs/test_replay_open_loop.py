@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from event_fixtures import EVENTS as FIXTURES
 from event_fixtures import need
@@ -118,7 +119,8 @@ def test_without_truth_it_still_writes_the_trajectory(repo, tmp_path, recorded):
     m, rows = run(repo, "replay-open-loop.yaml", tmp_path / "r", f"events={events}", "truth=")
     assert m["tracked_fraction"] == 1.0 and m["scored"] == 0 and "rmse_arcsec" not in m
     assert len(rows) > 300 and all(math.isnan(float(r["true_x_px"])) for r in rows)
-    assert {int(b["t_us"]) - int(a["t_us"]) for a, b in zip(rows, rows[1:])} == {10_000}
+    t = [int(r["t_us"]) for r in rows]
+    assert set(np.diff(t)) == {10_000}  # every 10 ms window
 
 
 @pytest.mark.parametrize("name", ["evt3_pedestrians_head.raw", "evt3_gen41_sample.raw"])
