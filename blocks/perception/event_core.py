@@ -25,10 +25,13 @@ import dataclasses
 import numpy as np
 
 from ultrafine.blocks.perception import event_kernels as k
-from ultrafine.blocks.perception.blobs import find_blobs
-from ultrafine.blocks.perception.matching import best_translation
 
 MAX_STARS = 64
+GHOST_US = 150_000  # after a step, events nearer the old place are ignored this long
+ON_RING = 1 << 14  # the newest ON events, kept to match a step on (a power of two)
+MATCH_EVENTS = 2000  # a step is matched on the newest free events, at most this many,
+MATCH_STARS = 30  # against at most this many stars (those with the most events)
+MATCH_BIN_PX = 2.0  # the translation votes' bins
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,6 +53,14 @@ class CoreSettings:
     hot_min_rate_hz: float = 20.0
     hot_ratio: float = 8.0
     max_stars: int = 60
+
+
+@dataclasses.dataclass
+class Jump:
+    """A step found in the free events: the translation to add, and the events behind it."""
+
+    t: np.ndarray
+    events: int
 
 
 @dataclasses.dataclass
@@ -98,9 +109,12 @@ class TrackerCore:
         self.star_m0 = np.zeros((MAX_STARS, 2))  # where the star was confirmed
         self.star_marked = np.zeros((MAX_STARS, 2))  # where its cells were marked
         self._alloc_ring(1 << 16)
+        self.on_x = np.zeros(ON_RING, np.int16)
+        self.on_y = np.zeros(ON_RING, np.int16)
+        self.on_t = np.full(ON_RING, -1, np.int64)
         self.cand = np.zeros((512, 2), np.int64)
-        self.kf = np.zeros(16)
-        self.kf[k.CORE2] = (s.gate_px / 2) ** 2
+        self._hist: np.ndarray | None = None  # the step votes' histogram (reused)
+        self.kf = np.zeros(18)
         self.kf[k.TAU] = s.velocity_tau_ms / 1000
         self.kf[k.QS] = 1.0
         self.kf[k.GATE2], self.kf[k.MARGIN] = s.gate_px**2, s.edge_margin_px
@@ -115,6 +129,7 @@ class TrackerCore:
         self.ticks = 0
         self.last_t = 0
         self.origin_t_us = None
+        self.origin_window_us = (0, 0)
         self.jumps = self.weak_ticks = 0
         self.free_avg = 0.0  # free events per tick, a running mean over the ticks
         self.biased_ticks = 0
@@ -133,7 +148,7 @@ class TrackerCore:
         self.ticks += 1
         self.last_t = t_end_us
         self._ensure_ring(n)
-        self.ctr[[k.N_ASSIGNED, k.N_FREE, k.N_CAND, k.N_UPDATES, k.N_CORE_ON]] = 0
+        self.ctr[[k.N_ASSIGNED, k.N_FREE, k.N_CAND, k.N_UPDATES]] = 0
         self.star_tick[:] = 0
         confirmed = self.star_state == 2
         self.star_sum[confirmed], self.star_n[confirmed] = 0.0, 0
@@ -149,7 +164,7 @@ class TrackerCore:
                 self.star_last, self.star_tick, self.star_t0,
                 self.grid, self.mask, self.mask, self.grid_w,
                 self.ring_cell, self.ring_dx, self.ring_dy, self.ring_x, self.ring_y,
-                self.ring_p, self.ring_t, self.cand, spawn_min,
+                self.ring_p, self.ring_t, self.cand, spawn_min, self.on_x, self.on_y, self.on_t,
             )  # fmt: skip
         self._adapt_q()
         self._predict_to(t_end_us)
@@ -164,7 +179,8 @@ class TrackerCore:
             jumped = self._check_jump(assigned, confirmed, t_end_us)
             # no new stars while the map's stars are silent: after a step, stars born where
             # the field went would anchor the map there, at the old translation
-            if not jumped and not (self.weak_ticks or self.burst_ticks):
+            ghosts = t_end_us < self.kf[k.G_UNTIL]  # the old place's events are no new stars
+            if not jumped and not (self.weak_ticks or self.burst_ticks or ghosts):
                 self._spawn(background)
             self._review(t_end_us, confirm=not (self.weak_ticks or self.burst_ticks))
         confirmed = self.star_state == 2
@@ -188,8 +204,12 @@ class TrackerCore:
         side of the prediction, all stars together, mean the field moves faster than the
         model allows (a harmonic, a slew starting); unbiased ones let it relax to
         ``q_px2_s3`` (a steady hold). One star's events come in bursts, so only the sum
-        over all stars and a whole tick is trusted."""
+        over all stars and a whole tick is trusted. Not after a step, while the field
+        settles (its events are lopsided then, and the field holds)."""
         n = int(self.ctr[k.N_UPDATES])
+        if self.kf[k.T_KF] < self.kf[k.G_UNTIL]:
+            self.kf[k.QS], self.biased_ticks = 1.0, 0
+            return
         if n < 10:
             return
         c = self.star_state == 2
@@ -302,8 +322,16 @@ class TrackerCore:
             self.star_m[j] = self.star_sum[j, :2] / self.star_n[j] + common * (t0 - tb) / 1e6
             self._mark(j)
         self.origin_t_us = int(round(t0))
-        self._restart_filter(common * (t_us - t0) / 1e6, 0.05, t_us)
-        self.kf[k.VX], self.kf[k.VY] = common
+        # the map stands for the field at t0, measured over the stars' probations: the
+        # window centred on t0 as long as the earliest probation began before it
+        half = max(t0 - float(self.star_t0[ready].min()), 0.0)
+        self.origin_window_us = (int(round(t0 - half)), int(round(t0 + half)))
+        # the velocity is left to the filter: within a window an event's time says little
+        # of where its star was (a dim pixel fires tens of ms late, at random), so the
+        # stars' own fits underestimate it several times over
+        self._restart_filter(np.zeros(2), 0.05, int(round(t0)))
+        self.kf[k.P11] = 1e3
+        k.predict(self.kf, t_us)
         for j in np.setdiff1d(np.flatnonzero(self.star_state == 1), ready):
             self.star_sum[j], self.star_n[j], self.star_t0[j] = 0.0, 0, t_us
 
@@ -374,20 +402,20 @@ class TrackerCore:
         # right after a burst, the ON events of the last 10 ms (the field's new place);
         # while the stars stay silent, all free events over up to ``memory_ms``
         if self.burst_ticks:
-            ev = self._recent_free(t_us - 10_000, on_only=True)
+            ev = self._recent_on(t_us - 10_000)
         else:
             span_us = min(10_000 * self.weak_ticks, int(self.s.memory_ms * 1000))
             ev = self._recent_free(t_us - span_us, on_only=False)
         if ev[0].size < 8:
             return False
         match = self._match(ev, confirmed)
-        if match is not None and self.burst_ticks and match.score < 2 * self.ctr[k.N_CORE_ON]:
-            match = None  # the stars where the filter has them still explain more ON events
         if match is None:
             if self.weak_ticks > 200:  # long lost: forget the past average
                 self.assigned_avg *= 0.5
             return False
         # the blobs may be caught mid-step: the filter starts open, the events then pull it in
+        self.kf[k.GX], self.kf[k.GY] = self.kf[k.TX], self.kf[k.TY]
+        self.kf[k.G_UNTIL] = t_us + GHOST_US
         v = self.kf[[k.VX, k.VY]].copy()  # a step's motion is over; a harmonic's goes on
         self._restart_filter(self.kf[[k.TX, k.TY]] + match.t, 1.0, t_us)
         self.kf[k.VX], self.kf[k.VY] = v
@@ -406,6 +434,15 @@ class TrackerCore:
         a = 0.01 if burst else 0.1
         self.free_avg = (1 - a) * self.free_avg + a * free
         return burst
+
+    def _recent_on(self, since_us: int):
+        """All ON events since ``since_us`` (the newest ON_RING at most), assigned or free:
+        the vote then weighs where the stars were against where they are now."""
+        head = int(self.ctr[k.ON_HEAD])
+        n = min(head, ON_RING)
+        idx = np.arange(head - n, head) & (ON_RING - 1)
+        idx = idx[int(np.searchsorted(self.on_t[idx], since_us)):]
+        return self.on_x[idx], self.on_y[idx], self.on_t[idx]
 
     def _recent_free(self, since_us: int, on_only: bool):
         """The free events since ``since_us``; ``on_only``: ON events, where the stars are
@@ -427,28 +464,24 @@ class TrackerCore:
         return np.concatenate([self.ring_t[a:], self.ring_t[:b]])
 
     def _match(self, ev, confirmed: np.ndarray):
-        x, y, t = ev
-        flat = y.astype(np.int64) * self.s.width + x
-        pix, inv = np.unique(flat, return_inverse=True)
-        cnt = np.bincount(inv).astype(np.float64)
-        t_mean = np.bincount(inv, weights=t.astype(np.float64)) / cnt
-        # a blob must stand out of the free events' density over 3 x 3 cells
-        noise = 9 * x.size / self._cells_on_sensor()
-        threshold = 6.0 + noise + 5 * np.sqrt(noise)
-        blobs = find_blobs(pix % self.s.width, pix // self.s.width, cnt, t_mean, self.s.width,
-                           self.s.height, k.CELL_PX, 5.0, threshold)  # fmt: skip
-        blobs = blobs[blobs["n_pixels"] >= 3]
-        if blobs.size < 2:
-            return None
-        det = np.column_stack([blobs["x"], blobs["y"]])
-        stars = self.star_m[confirmed] + self.kf[[k.TX, k.TY]]
-        m = best_translation(det, blobs["weight"], stars, np.zeros(2), self.s.search_px, 1.5, 0.05)
-        need = min(max(self.s.min_stars, int(0.4 * stars.shape[0])), stars.shape[0])
-        if m is None or m.map_idx.size < need:
-            return None
-        if float(np.hypot(*m.t)) < max(2.0, 0.5 * self.gate_px):
-            return None  # where it was: no step
-        return m
+        """Where the free events put the map (``event_kernels.vote_translation``): the
+        newest MATCH_EVENTS of them against the MATCH_STARS busiest confirmed stars. A
+        :class:`Jump` if enough stars agree on a translation away from the present one."""
+        x, y, _ = (a[-MATCH_EVENTS:] for a in ev)
+        idx = np.flatnonzero(confirmed)
+        idx = idx[np.argsort(-self.star_err_n[idx], kind="stable")[:MATCH_STARS]]
+        on = self.star_m[idx] + self.kf[[k.TX, k.TY]]
+        search = self.s.search_px
+        nb = 2 * int(np.ceil(search / MATCH_BIN_PX))
+        if self._hist is None or self._hist.shape[0] != nb:
+            self._hist = np.zeros((nb, nb), np.int32)
+        dx, dy, events, stars = k.vote_translation(
+            x.astype(np.float64), y.astype(np.float64), on[:, 0].copy(), on[:, 1].copy(),
+            search, MATCH_BIN_PX, 1.5, self._hist)  # fmt: skip
+        need = min(max(self.s.min_stars, int(0.4 * idx.size)), idx.size)
+        if stars < need or float(np.hypot(dx, dy)) < max(2.0, 0.5 * self.gate_px):
+            return None  # no agreement, or where it was: no step
+        return Jump(np.array([dx, dy]), events)
 
     def _clear_free(self) -> None:
         k.expire_free(np.iinfo(np.int64).max, self.ctr, self.grid, self.ring_cell,

@@ -19,10 +19,12 @@ import numpy as np
 from numba import njit
 
 CELL_PX = 4  # the grids' cell: a star's core fits in 3 x 3 cells
-# slots of the float state vector ``kf``
-TX, TY, VX, VY, P00, P01, P11, T_KF, Q, R, GATE2, MARGIN, R_RATE, QS, TAU, CORE2 = range(16)
+# slots of the float state vector ``kf``: the filter's state (TX .. T_KF), its settings
+# (Q .. TAU) and, after a step, where the field was and until when its events are ignored
+TX, TY, VX, VY, P00, P01, P11, T_KF, Q, R, GATE2, MARGIN, R_RATE, QS, TAU = range(15)
+GX, GY, G_UNTIL = range(15, 18)
 # slots of the integer counters ``ctr``
-N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, N_CORE_ON = range(8)
+N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD = range(8)
 _NB_DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
 _NB_DY = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
 
@@ -53,6 +55,7 @@ def process_events(
     grid, grid_mask_x, grid_mask_y, grid_w,  # free events, map coordinates
     ring_cell, ring_dx, ring_dy, ring_x, ring_y, ring_p, ring_t,  # free events, time order
     cand, spawn_min,  # cells where a star may be born
+    on_x, on_y, on_t,  # the newest ON events, all of them (a ring that overwrites)
 ):  # fmt: skip
     """Process the events (in time order); ``update`` False (a flash) only counts them."""
     cap = ring_t.shape[0]
@@ -92,6 +95,10 @@ def process_events(
             continue
         if not update:
             continue
+        if ps[i] > 0:  # where the stars are now: what a step is matched on
+            j = ctr[ON_HEAD] & (on_t.shape[0] - 1)
+            on_x[j], on_y[j], on_t[j] = x, y, t
+            ctr[ON_HEAD] += 1
         # the translation at this event's time (constant velocity; the 2 x 2 covariance is
         # the same for both axes: same model, same measurement noise)
         predict(kf, t)
@@ -105,9 +112,14 @@ def process_events(
                 star_last[s] = t
                 star_tick[s] += 1
                 if star_state[s] == 2:
+                    if t < kf[G_UNTIL]:
+                        # after a step the pixels a star left fire for a while yet: an
+                        # event nearer where it was than where it is now is not used
+                        ex = x - star_m[s, 0] - kf[GX]
+                        ey = y - star_m[s, 1] - kf[GY]
+                        if ex * ex + ey * ey < dx * dx + dy * dy:
+                            continue
                     ctr[N_ASSIGNED] += 1
-                    # ON events close to the star: it is (still) where the filter has it
-                    ctr[N_CORE_ON] += ps[i] > 0 and dx * dx + dy * dy <= kf[CORE2]
                     sx, sy = star_m[s, 0] + kf[TX], star_m[s, 1] + kf[TY]
                     m = kf[MARGIN]
                     if m <= sx <= width - 1 - m and m <= sy <= height - 1 - m:
@@ -276,3 +288,42 @@ def mark_star(star_cell, j, mx, my, gate, mask, grid_w, on):
                 star_cell[c] = j
             elif not on and star_cell[c] == j:
                 star_cell[c] = -1
+
+
+@njit(cache=True, nogil=True)
+def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
+    """The translation that puts most events on stars: every (event, star) pair within
+    ``search_px`` votes for its offset in ``hist`` (square, ``bin_px`` bins, cleared again
+    on return); the peak bin's pairs within ``radius_px`` of its centre give the mean
+    offset. Returns (dx, dy, events behind it, stars with at least 2 of them)."""
+    nb = hist.shape[0]
+    for i in range(ex.shape[0]):
+        for j in range(sx.shape[0]):
+            dx, dy = ex[i] - sx[j], ey[i] - sy[j]
+            if -search_px <= dx < search_px and -search_px <= dy < search_px:
+                bx = min(int((dx + search_px) / bin_px), nb - 1)
+                by = min(int((dy + search_px) / bin_px), nb - 1)
+                hist[by, bx] += 1
+    best, bx0, by0 = 0, 0, 0
+    for by in range(nb):
+        for bx in range(nb):
+            if hist[by, bx] > best:
+                best, bx0, by0 = hist[by, bx], bx, by
+            hist[by, bx] = 0
+    cx = (bx0 + 0.5) * bin_px - search_px
+    cy = (by0 + 0.5) * bin_px - search_px
+    r2 = radius_px * radius_px
+    n, mx, my, stars = 0, 0.0, 0.0, 0
+    for j in range(sx.shape[0]):
+        mine = 0
+        for i in range(ex.shape[0]):
+            dx, dy = ex[i] - sx[j] - cx, ey[i] - sy[j] - cy
+            if dx * dx + dy * dy <= r2:
+                mine += 1
+                mx += dx
+                my += dy
+        n += mine
+        stars += mine >= 2
+    if n == 0:
+        return cx, cy, 0, 0
+    return cx + mx / n, cy + my / n, n, stars

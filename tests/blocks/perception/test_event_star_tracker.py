@@ -10,40 +10,11 @@ from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.blocks.messages.perception import EventBatch
 from ultrafine.blocks.perception.event_star_tracker import EventStarTracker
 from ultrafine.runtime.harness import BlockHarness
+from ultrafine.tools.synthetic_events import random_sky as sky
+from ultrafine.tools.synthetic_events import star_events as events_of
+from ultrafine.tools.synthetic_events import still
 
 TICK_US = 10_000
-
-
-def sky(rng, n_stars, width=1280, height=720):
-    margin = 40
-    return np.column_stack([rng.uniform(margin, width - margin, n_stars),
-                            rng.uniform(margin, height - margin, n_stars)])  # fmt: skip
-
-
-def events_of(rng, stars, shift, t0, t1, rate_hz=3000.0, noise_hz=20000.0, sigma=1.0,
-              width=1280, height=720, hot=()):  # fmt: skip
-    """Events in [t0, t1): each star's at its position + shift(t) with a Gaussian spread,
-    uniform noise, and hot pixels firing at 500 Hz each."""
-    span = (t1 - t0) / 1e6
-    parts = []
-    for s in stars:
-        n = rng.poisson(rate_hz * span)
-        t = rng.uniform(t0, t1, n)
-        d = shift(t)
-        parts.append((s[0] + d[:, 0] + rng.normal(0, sigma, n),
-                      s[1] + d[:, 1] + rng.normal(0, sigma, n), t))  # fmt: skip
-    n = rng.poisson(noise_hz * span)
-    parts.append((rng.uniform(0, width, n), rng.uniform(0, height, n), rng.uniform(t0, t1, n)))
-    for x, y in hot:
-        n = rng.poisson(500 * span)
-        parts.append((np.full(n, x + 0.5), np.full(n, y + 0.5), rng.uniform(t0, t1, n)))
-    x, y, t = (np.concatenate(v) for v in zip(*parts, strict=True))
-    keep = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-    ev = np.zeros(int(keep.sum()), EVENT_DTYPE)
-    ev["x"], ev["y"] = x[keep].astype(np.uint16), y[keep].astype(np.uint16)
-    ev["t"] = t[keep].astype(np.int64)
-    ev["p"] = rng.integers(0, 2, ev.size)
-    return ev[np.argsort(ev["t"], kind="stable")]
 
 
 def run(stream, ticks, params=None, width=1280, height=720, window_ticks=1):
@@ -68,10 +39,6 @@ def errors(states, truth, after_us=300_000):
     a = np.array(rows)
     err = a[:, 1:] - truth(a[:, 0])
     return err - err.mean(axis=0), len(rows)
-
-
-def still(t):
-    return np.zeros((np.size(t), 2))
 
 
 def test_a_still_field_is_tracked_to_a_fraction_of_a_pixel():
