@@ -31,6 +31,7 @@ def versions() -> dict[str, str]:
         "filterpy",
         "pyyaml",
         "python-can",
+        "numba",
     ):
         try:
             out[dist] = metadata.version(dist)

@@ -104,6 +104,14 @@ def timings(m: dict) -> dict[str, float]:
     return v
 
 
+def scores_of(m: dict, truth: tuple, window_ms: float) -> dict:
+    """Both trackers' scores against the truth, and the one-point-per-window floor."""
+    scores = {k: score(m[k], truth, m["t_origin_us"]) for k in ("ours", "ref")}
+    window_us = int(round(window_ms * 1000))
+    scores["floor_rmse_px"] = floor_rmse(truth, m["t_origin_us"], window_us, len(m["ours"]))
+    return scores
+
+
 def report(path: str, window_ms: float, m: dict, scores: dict | None) -> str:
     host, vers = host_info(), versions()
     v = timings(m)
@@ -158,12 +166,7 @@ def main(argv: list[str]) -> int:
     except EventFileError as exc:
         print(f"ultrafine: {exc}", file=sys.stderr)
         return 2
-    scores = None
-    if truth is not None:
-        n = len(m["ours"])
-        scores = {k: score(m[k], truth, m["t_origin_us"]) for k in ("ours", "ref")}
-        window_us = int(round(args.window_ms * 1000))
-        scores["floor_rmse_px"] = floor_rmse(truth, m["t_origin_us"], window_us, n)
+    scores = None if truth is None else scores_of(m, truth, args.window_ms)
     print(report(args.file, args.window_ms, m, scores))
     if args.json:
         write_json(args.json, False, {}, timings(m), file=args.file, window_ms=args.window_ms,

@@ -27,6 +27,7 @@ import numpy as np
 from ultrafine.blocks.perception import event_kernels as k
 
 MAX_STARS = 64
+BIAS_EVENTS = 200  # the events a tick's innovation bias is judged on, at most
 GHOST_US = 150_000  # after a step, events nearer the old place are ignored this long
 ON_RING = 1 << 14  # the newest ON events, kept to match a step on (a power of two)
 MATCH_EVENTS = 2000  # a step is matched on the newest free events, at most this many,
@@ -107,6 +108,7 @@ class TrackerCore:
         self.star_err = np.zeros((MAX_STARS, 2))  # confirmed: summed innovations less the mean
         self.star_err_n = np.zeros(MAX_STARS)
         self.star_m0 = np.zeros((MAX_STARS, 2))  # where the star was confirmed
+        self.star_anchor = np.zeros(MAX_STARS, bool)  # one of the origin's stars
         self.star_marked = np.zeros((MAX_STARS, 2))  # where its cells were marked
         self._alloc_ring(1 << 16)
         self.on_x = np.zeros(ON_RING, np.int16)
@@ -214,7 +216,9 @@ class TrackerCore:
             return
         c = self.star_state == 2
         d = self.star_sum[c, :2].sum(axis=0)
-        z = float(d @ d) / (2 * n * self.kf[k.R])  # about chi-square(2) / 2 when unbiased
+        # about chi-square(2) / 2 when unbiased; the events counted at most BIAS_EVENTS, so
+        # that a long tick (more events) does not see a lag a short one would not
+        z = float(d @ d) / (2 * n * self.kf[k.R]) * min(BIAS_EVENTS / n, 1.0)
         top = self.s.q_max_px2_s3 / self.s.q_px2_s3
         self.biased_ticks = self.biased_ticks + 1 if z > 4.0 else 0
         if self.biased_ticks >= 2:  # one biased tick is a burst of one star's events
@@ -248,16 +252,19 @@ class TrackerCore:
             self._mark(j)
 
     def _refine(self) -> None:
-        """Confirmed stars move by their innovations less the mean innovation of all: what
-        one star keeps showing that the others do not is its own map error (a star confirmed
-        after 20 events is known to a quarter pixel), while the map as a whole, and so the
-        origin, stays put."""
+        """Confirmed stars move to the mean of their events' offsets from them, less the
+        mean offset of the anchors (the stars the origin was taken from, while any is
+        seen): what one star keeps showing that the anchors do not is its own map error (a
+        star confirmed after 20 events is known to a quarter pixel), while the anchors' mean,
+        and so the origin, stays put. Without anchors in view, all stars are the reference."""
         c = np.flatnonzero((self.star_state == 2) & (self.star_n > 0))
         if c.size < 2:
             return
         n, d = self.star_n[c].astype(np.float64), self.star_sum[c, :2]
-        mean = d.sum(axis=0) / n.sum()
-        self.star_err[c] += d - n[:, None] * mean
+        ref = self.star_anchor[c] if self.star_anchor[c].any() else np.ones(c.size, bool)
+        mean = d[ref].sum(axis=0) / n[ref].sum()
+        # offsets from where the star was confirmed: the innovations are from where it is
+        self.star_err[c] += d - n[:, None] * mean + n[:, None] * (self.star_m[c] - self.star_m0[c])
         self.star_err_n[c] += n
         prior = float(self.s.confirm_events)
         self.star_m[c] = self.star_m0[c] + self.star_err[c] / (self.star_err_n[c, None] + prior)
@@ -322,6 +329,7 @@ class TrackerCore:
             self.star_m[j] = self.star_sum[j, :2] / self.star_n[j] + common * (t0 - tb) / 1e6
             self._mark(j)
         self.origin_t_us = int(round(t0))
+        self.star_anchor[ready] = True
         # the map stands for the field at t0, measured over the stars' probations: the
         # window centred on t0 as long as the earliest probation began before it
         half = max(t0 - float(self.star_t0[ready].min()), 0.0)
@@ -346,7 +354,7 @@ class TrackerCore:
         silent = self.star_last[used] < t_us - int(s.drop_ms * 1000)
         for j in used[off | silent]:
             self._unmark(j)
-            self.star_state[j] = 0
+            self.star_state[j], self.star_anchor[j] = 0, False
 
     @property
     def event_spread_px(self) -> float:
@@ -430,7 +438,9 @@ class TrackerCore:
         than before is soon the norm)."""
         if self.ticks <= 1:
             self.free_avg = float(free)
-        burst = free > self.free_avg + 5 * np.sqrt(self.free_avg) + 20
+        # (beyond chance, and a quarter above the mean: a moving field's free events vary
+        # more than chance would have them)
+        burst = free > max(self.free_avg + 5 * np.sqrt(self.free_avg), 1.25 * self.free_avg) + 20
         a = 0.01 if burst else 0.1
         self.free_avg = (1 - a) * self.free_avg + a * free
         return burst
@@ -475,12 +485,14 @@ class TrackerCore:
         nb = 2 * int(np.ceil(search / MATCH_BIN_PX))
         if self._hist is None or self._hist.shape[0] != nb:
             self._hist = np.zeros((nb, nb), np.int32)
-        dx, dy, events, stars = k.vote_translation(
+        dx, dy, events, stars, here = k.vote_translation(
             x.astype(np.float64), y.astype(np.float64), on[:, 0].copy(), on[:, 1].copy(),
             search, MATCH_BIN_PX, 1.5, self._hist)  # fmt: skip
         need = min(max(self.s.min_stars, int(0.4 * idx.size)), idx.size)
         if stars < need or float(np.hypot(dx, dy)) < max(2.0, 0.5 * self.gate_px):
             return None  # no agreement, or where it was: no step
+        if events < 1.5 * here:
+            return None  # the stars where they are explain nearly as many (a turn, a lag)
         return Jump(np.array([dx, dy]), events)
 
     def _clear_free(self) -> None:

@@ -295,7 +295,8 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
     """The translation that puts most events on stars: every (event, star) pair within
     ``search_px`` votes for its offset in ``hist`` (square, ``bin_px`` bins, cleared again
     on return); the peak bin's pairs within ``radius_px`` of its centre give the mean
-    offset. Returns (dx, dy, events behind it, stars with at least 2 of them)."""
+    offset. Returns (dx, dy, events behind it, stars with at least 2 of them, events
+    within ``radius_px`` of the stars where they are: the offset 0)."""
     nb = hist.shape[0]
     for i in range(ex.shape[0]):
         for j in range(sx.shape[0]):
@@ -313,7 +314,7 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
     cx = (bx0 + 0.5) * bin_px - search_px
     cy = (by0 + 0.5) * bin_px - search_px
     r2 = radius_px * radius_px
-    n, mx, my, stars = 0, 0.0, 0.0, 0
+    n, mx, my, stars, here = 0, 0.0, 0.0, 0, 0
     for j in range(sx.shape[0]):
         mine = 0
         for i in range(ex.shape[0]):
@@ -322,8 +323,10 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
                 mine += 1
                 mx += dx
                 my += dy
+            hx, hy = ex[i] - sx[j], ey[i] - sy[j]
+            here += hx * hx + hy * hy <= r2
         n += mine
         stars += mine >= 2
     if n == 0:
-        return cx, cy, 0, 0
-    return cx + mx / n, cy + my / n, n, stars
+        return cx, cy, 0, 0, here
+    return cx + mx / n, cy + my / n, n, stars, here
