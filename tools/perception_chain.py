@@ -17,9 +17,11 @@ class ReplayChain:
     """The replay graph's perception: ``window(packet)`` gives its newest estimate."""
 
     def __init__(self, window_ms: float = 10.0, tracker_params: dict | None = None,
-                 seed: int = 1) -> None:  # fmt: skip
-        self.batcher = BlockHarness(Batcher, {"window_ms": window_ms}, name="batcher",
-                                    seed=seed, outputs=("events",))  # fmt: skip
+                 seed: int = 1, window_hz: float = 0.0) -> None:  # fmt: skip
+        """``window_hz`` > 0: windows of ``window_ms`` that many times a second (sliding)."""
+        batcher = {"window_ms": window_ms, "window_hz": window_hz}
+        self.batcher = BlockHarness(Batcher, batcher, name="batcher", seed=seed,
+                                    outputs=("events",))  # fmt: skip
         self.tracker = BlockHarness(EventStarTracker, tracker_params or {}, name="tracker",
                                     seed=seed, outputs=("state",))  # fmt: skip
 

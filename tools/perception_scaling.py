@@ -5,7 +5,9 @@ synthetic 10 ms windows (``tools/synthetic_events.py``: stars with a Gaussian sp
 uniform noise) and prints the median and p99 time per window, and the time per event:
 
 * against events per window, 10^2 to 10^5 (15 stars, the rest noise);
-* against stars in view, 3 to 60 (about 3,000 events per window).
+* against stars in view, 3 to 60 (about 3,000 events per window);
+* at 500 Hz through the Batcher: 200 ms sliding windows against 2 ms tiling ones (the
+  tracker skips what an earlier window already gave it, so the two should cost alike).
 
 The first windows (the map being born, numba compiling) are not timed.
 """
@@ -17,10 +19,12 @@ import time
 
 import numpy as np
 
+from ultrafine.blocks.messages.events import EventPacket
 from ultrafine.blocks.messages.perception import EventBatch
 from ultrafine.blocks.perception.event_star_tracker import EventStarTracker
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.results import host_info
+from ultrafine.tools.perception_chain import ReplayChain
 from ultrafine.tools.synthetic_events import random_sky, star_events, still
 
 TICK_US = 10_000
@@ -48,6 +52,25 @@ def per_window_ms(n_events: int, n_stars: int, windows: int, seed: int = 1) -> n
     return np.array(out)
 
 
+def per_tick_500hz_ms(window_ms: float, ticks: int, seed: int = 1) -> np.ndarray:
+    """Time (ms) per 2 ms tick through Batcher (500 Hz, windows of ``window_ms``) and
+    EventStarTracker, on 15 stars and noise (about 600 events per tick)."""
+    rng = np.random.default_rng(seed)
+    stars = random_sky(rng, 15)
+    chain = ReplayChain(window_ms, {}, window_hz=500.0)  # the flexure loop's rate
+    hop = 2_000
+    out = []
+    for i in range(WARM_UP * 5 + ticks):
+        t0, t1 = i * hop, (i + 1) * hop
+        ev = star_events(rng, stars, still, t0, t1)
+        pkt = EventPacket(t_us=t1, t_start_us=t0, t_end_us=t1, events=ev)
+        a = time.perf_counter_ns()
+        chain.window(pkt)
+        if i >= WARM_UP * 5:
+            out.append((time.perf_counter_ns() - a) / 1e6)
+    return np.array(out)
+
+
 def table(rows: list[tuple[str, int, np.ndarray]]) -> list[str]:
     lines = ["| case | events per window | median ms | p99 ms | ns per event |",
              "|---|---|---|---|---|"]  # fmt: skip
@@ -69,7 +92,12 @@ def main(argv: list[str] | None = None) -> int:
                  for n in (100, 1_000, 10_000, 100_000)]  # fmt: skip
     print("\n".join(table(by_events)) + "\n")
     by_stars = [(f"{s} stars", 3000, per_window_ms(3000, s, args.windows)) for s in (3, 15, 60)]
-    print("\n".join(table(by_stars)))
+    print("\n".join(table(by_stars)) + "\n")
+    rate = [(f"500 Hz, {w:g} ms windows", 600, per_tick_500hz_ms(w, 5 * args.windows))
+            for w in (2.0, 200.0)]  # fmt: skip
+    print("\n".join(table(rate)).replace("events per window", "events per tick (about)"))
+    ratio = float(np.median(rate[1][2]) / np.median(rate[0][2]))
+    print(f"\nsliding 200 ms / tiling 2 ms, median per tick: {ratio:.2f}x (target <= 1.5x)")
     return 0
 
 

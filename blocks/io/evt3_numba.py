@@ -5,8 +5,8 @@ It produces the same events, triggers and carried state as the numpy backend
 array and writes only into arrays sized beforehand by a counting pass, so garbage input can
 neither crash nor hang it: an unknown word type or an event outside the geometry comes back as
 an error code with the word's index, raised here with its byte offset. Importing this module
-imports numba (a core dependency; ``ULTRAFINE_NO_NUMBA=1`` picks the numpy twin); functions are compiled
-on first use and cached on disk (``cache=True``).
+imports numba (a core dependency; ``ULTRAFINE_NO_NUMBA=1`` picks the numpy twin); functions
+are compiled on first use and cached on disk (``cache=True``).
 """
 
 from __future__ import annotations

@@ -53,7 +53,7 @@ class EventStarTracker(Block):
     def start(self) -> None:
         self.core: TrackerCore | None = None
         self._done_us = -1  # events before this were processed by an earlier tick
-        self.jumps = 0
+        self.jumps = self.outside = 0
 
     def _setup(self, b: EventBatch) -> None:
         names = CoreSettings.__dataclass_fields__.keys() - {"width", "height"}
@@ -74,6 +74,8 @@ class EventStarTracker(Block):
         else:
             ev = ev[:0] if ev is not None else np.zeros(0, [("x", "u2"), ("y", "u2"), ("t", "i8")])
         self._done_us = max(self._done_us, b.t_end_us)
+        if len(ev) and (int(ev["x"].max()) >= b.width or int(ev["y"].max()) >= b.height):
+            ev = self._inside(ev, b)
         r = core.tick(ev["x"], ev["y"], ev["p"], ev["t"], b.t_end_us)
         if r.jumped:
             self.jumps += 1
@@ -112,7 +114,20 @@ class EventStarTracker(Block):
             self.map_view.publish(tracker_map(m, np.zeros(2), m, seen, seen, t_us=b.t_end_us,
                                               t_end_us=b.t_end_us, state=state))  # fmt: skip
 
+    def _inside(self, ev, b: EventBatch):
+        """The events on the sensor the batch declares; the others are counted, and named
+        once (a recording whose header gives another geometry than its events)."""
+        inside = (ev["x"] < b.width) & (ev["y"] < b.height)
+        if not self.outside:
+            bad = ev[~inside][0]
+            self.warn(f"events outside the {b.width} x {b.height} sensor the stream declares "
+                      f"(first: x={int(bad['x'])}, y={int(bad['y'])} at t={int(bad['t'])} us): "
+                      "dropped and counted")  # fmt: skip
+        self.outside += int((~inside).sum())
+        return ev[inside]
+
     def stop(self) -> None:
+        self.metric(f"{self.name}_outside_events", self.outside)
         self.metric(f"{self.name}_jumps", self.jumps)
         if self.core is not None:
             self.metric(f"{self.name}_hot_pixel_events", int(self.core.hot_events))

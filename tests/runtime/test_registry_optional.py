@@ -1,4 +1,5 @@
-"""A block module whose optional package is missing is skipped, not fatal (plain install)."""
+"""A block module whose package is missing is skipped, not fatal: the graphs that do not use
+it still load (a broken install, or a plugin's optional dependency)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ from pathlib import Path
 
 from ultrafine.runtime.registry import UnknownBlockType
 
-# numba is the [fast] extra: `pip install -e .` alone does not have it
+# numba is a core dependency; a broken install without it loses perception v2 and the
+# compiled EVT3 decoder, not the graphs that use neither
 WITHOUT_NUMBA = """
 import sys
 sys.modules["numba"] = None  # import numba now fails as if it were not installed
@@ -16,8 +18,12 @@ from ultrafine.runtime.loader import load_graph
 from ultrafine.runtime.registry import SKIPPED, resolve
 graph = load_graph("graphs/sim-closed-loop.yaml")
 assert "camera" in graph.blocks
+missing = "needs 'numba', which is not installed"
 assert SKIPPED == {
-    "ultrafine.blocks.io.evt3_numba": "needs 'numba', which is not installed"
+    "ultrafine.blocks.io.evt3_numba": missing,
+    "ultrafine.blocks.perception.event_core": missing,
+    "ultrafine.blocks.perception.event_kernels": missing,
+    "ultrafine.blocks.perception.event_star_tracker": missing,
 }, SKIPPED
 try:
     resolve("NoSuchBlock")

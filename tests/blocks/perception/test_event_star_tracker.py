@@ -160,3 +160,19 @@ def test_estimates_are_stamped_at_the_newest_events_less_the_latency():
     states, _ = run(lambda a, b: events_of(rng, stars, still, a, b), 40, {"latency_ms": 35.0})
     assert [s.t_us for s in states] == [(i + 1) * TICK_US - 35_000 for i in range(40)]
     assert [s.t_end_us for s in states] == [(i + 1) * TICK_US for i in range(40)]
+
+
+def test_events_outside_the_declared_sensor_are_dropped_counted_and_named():
+    rng = np.random.default_rng(10)
+    stars = sky(rng, 8)
+    h = BlockHarness(EventStarTracker, outputs=("state",))
+    for i in range(30):
+        ev = events_of(rng, stars, still, i * TICK_US, (i + 1) * TICK_US)
+        # the stream says 1280 x 600: the stars below row 600 are off its sensor
+        h.feed("events", EventBatch(t_us=(i + 1) * TICK_US, t_start_us=i * TICK_US,
+                                    t_end_us=(i + 1) * TICK_US, width=1280, height=600,
+                                    events=ev))  # fmt: skip
+    h.block.stop()
+    assert h.metrics["block_outside_events"] > 0
+    assert len(h.context.warnings) == 1 and "1280 x 600" in h.context.warnings[0]
+    assert h.outputs["state"][-1].state in ("tracking", "lost", "acquiring")
