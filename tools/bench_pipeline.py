@@ -160,25 +160,6 @@ class Pipeline:
         }
         return ns, clean, denoised
 
-    def window(self, packet) -> tuple[int, float, float, bool]:
-        """One packet (a window's events) through the batcher and the pipeline: the Kalman
-        filter's newest estimate (t_us, x_px, y_px, valid)."""
-        out = self.batcher.outputs["frame"]
-        before = len(out)
-        self.batcher.feed("packets", packet)
-        for frame in out[before:]:
-            self.run(frame)
-        out.clear()  # a long file: keep only what the next window needs
-        for outputs in (self.batcher.outputs["events"], self.detector.outputs["stars"],
-                        self.tracker.outputs["estimate"]):  # fmt: skip
-            outputs.clear()
-        states = self.kalman.outputs["state"]
-        if not states:
-            return packet.t_us, 0.0, 0.0, False
-        s = states[-1]
-        states.clear()
-        return s.t_us, s.x_px, s.y_px, bool(s.valid)
-
     def dense(self, clean: EventFrame, sparse: EventFrame) -> int:
         """The OpenCV median filter on a hot-pixel filtered frame: ns (run in a pass of its
         own: its dense 1280 x 720 images would push the sparse stages' data out of cache)."""

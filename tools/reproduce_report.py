@@ -23,6 +23,16 @@ from ultrafine.tools.reproduce_cells import (
 from ultrafine.tools.reproduce_matrix import OPEN_NOISES, TABLE4_NOISES, TRAJECTORIES
 from ultrafine.tools.reproduce_summary import summary
 
+# perception v2 is measured on recordings, not graph runs: its report is its own file
+PERCEPTION_V2 = [
+    "Perception v2 (`EventStarTracker`, what `graphs/replay-open-loop.yaml` runs) against the "
+    "paper's method on the scenario families of issue 16 (steps, slews, harmonics, faint "
+    "fields; 5 seeds each), speed and accuracy in the same run: "
+    "[results-perception.md](results-perception.md), written by "
+    "`python -m ultrafine.tools.perception_results`; the design and what is still missing: "
+    "[perception.md](perception.md#perception-v2-the-eventstartracker)."
+]
+
 
 def _noise(n: float) -> str:
     return "0 (none)" if n == 0 else f"{n:g}"
@@ -231,7 +241,7 @@ def render(cells: Cells, meta: dict[str, Any], out_dir: Path, prefix: str = "") 
             lines += [f"![Fig. 12 {exp}]({prefix}{name})", ""]
     lines += _table5(cells)
     lines += _realistic(cells, prefix, reproduce_figures.realistic(cells, out_dir))
-    lines += ["## Beyond the paper", ""]
+    lines += ["## Beyond the paper", "", *PERCEPTION_V2, ""]
     for sweep in reproduce_beyond.SWEEPS:
         lines += reproduce_beyond.section(sweep, cells, out_dir, prefix)
     failed = [f"- {c.experiment} {c.point}: {p}" for c in cells.cells for p in c.problems]

@@ -176,3 +176,18 @@ def test_events_outside_the_declared_sensor_are_dropped_counted_and_named():
     assert h.metrics["block_outside_events"] > 0
     assert len(h.context.warnings) == 1 and "1280 x 600" in h.context.warnings[0]
     assert h.outputs["state"][-1].state in ("tracking", "lost", "acquiring")
+
+
+def test_a_recording_that_starts_inside_a_step_is_tracked_from_its_first_windows():
+    rng = np.random.default_rng(11)
+    stars = sky(rng, 12)
+
+    def settling(t):  # the file starts 2 ms into a 10 ms step of 8 px
+        f = np.clip((np.asarray(t, dtype=float) + 2000) / 10_000, 0, 1)
+        return np.column_stack([8 * f, 0 * f])
+
+    states, _ = run(lambda a, b: events_of(rng, stars, settling, a, b), 60)
+    first = next(i for i, s in enumerate(states) if s.valid)
+    assert first <= 5  # within 50 ms
+    err, n = errors(states, settling, after_us=100_000)
+    assert n >= 45 and np.abs(err).max() < 0.3
