@@ -21,12 +21,14 @@ each once), never to the sensor's pixels or to a window's length.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from ultrafine.blocks.perception import event_kernels as k
 
 MAX_STARS = 64
+DROP_US = 20_000
 BIAS_EVENTS = 200  # the events a tick's innovation bias is judged on, at most
 GHOST_US = 150_000  # after a step, events nearer the old place are ignored this long
 ON_RING = 1 << 14  # the newest ON events, kept to match a step on (a power of two)
@@ -92,10 +94,11 @@ class TrackerCore:
         self.hot = np.zeros(n, np.uint32)
         self.epoch_us = 250_000
         self.hot_min = max(int(round(s.hot_min_rate_hz * 1.5 * self.epoch_us / 1e6)), 4)
-        gw = _pow2(max(s.width, s.height) // k.CELL_PX + 8)  # wraps beyond the sensor
-        self.grid_w, self.mask = gw, gw - 1
-        self.grid = np.zeros((gw * gw, 3), np.float32)
-        self.star_cell = np.full(gw * gw, -1, np.int16)
+        # wrapped grids a power of two wide and high, beyond the sensor (a few cells more)
+        gw, gh = (_pow2(n // k.CELL_PX + 8) for n in (s.width, s.height))
+        self.grid_w, self.mask_x, self.mask_y = gw, gw - 1, gh - 1
+        self.grid = np.zeros((gw * gh, 3), np.float32)
+        self.star_cell = np.full(gw * gh, -1, np.int16)
         self.star_m = np.zeros((MAX_STARS, 2))
         self.star_state = np.zeros(MAX_STARS, np.int8)  # 0 free slot, 1 probation, 2 confirmed
         # probation: sums of x, y, t, t^2, x t, y t (t in s from the star's birth, star_t0);
@@ -124,7 +127,7 @@ class TrackerCore:
         self.kf[k.R_RATE] = 0.002
         self._restart_filter(np.zeros(2), 1.0, 0)
         self.kf[k.R] = 1.0
-        self.ctr = np.zeros(8, np.int64)
+        self.ctr = np.zeros(9, np.int64)
         self.assigned_avg = 0.0
         self.free_rate = 0.0  # free events per us, over the grid's memory
         self.event_rate = 0.0  # events per us, a running mean over ticks
@@ -132,6 +135,7 @@ class TrackerCore:
         self.last_t = 0
         self.origin_t_us = None
         self.origin_window_us = (0, 0)
+        self._next_drop_us = 0
         self.jumps = self.weak_ticks = 0
         self.free_avg = 0.0  # free events per tick, a running mean over the ticks
         self.biased_ticks = 0
@@ -150,13 +154,15 @@ class TrackerCore:
         self.ticks += 1
         self.last_t = t_end_us
         self._ensure_ring(n)
-        self.ctr[[k.N_ASSIGNED, k.N_FREE, k.N_CAND, k.N_UPDATES]] = 0
+        ctr = self.ctr
+        ctr[k.N_ASSIGNED] = ctr[k.N_FREE] = ctr[k.N_CAND] = ctr[k.N_UPDATES] = 0
         self.star_tick[:] = 0
         confirmed = self.star_state == 2
-        self.star_sum[confirmed], self.star_n[confirmed] = 0.0, 0
+        self.star_sum[confirmed] = 0.0
+        self.star_n[confirmed] = 0
         memory_us = int(s.memory_ms * 1000)
         background = 9 * self.free_rate * memory_us / self._cells_on_sensor()
-        spawn_min = max(12.0, background + 6.0 * np.sqrt(background))
+        spawn_min = max(12.0, background + 6.0 * math.sqrt(background))
         if n:
             k.process_events(
                 x, y, p, t, s.width, s.height, not flash,
@@ -164,7 +170,7 @@ class TrackerCore:
                 self.hot_min, s.hot_ratio, self.kf, self.ctr,
                 self.star_cell, self.star_m, self.star_state, self.star_sum, self.star_n,
                 self.star_last, self.star_tick, self.star_t0,
-                self.grid, self.mask, self.mask, self.grid_w,
+                self.grid, self.mask_x, self.mask_y, self.grid_w,
                 self.ring_cell, self.ring_dx, self.ring_dy, self.ring_x, self.ring_y,
                 self.ring_p, self.ring_t, self.cand, spawn_min, self.on_x, self.on_y, self.on_t,
             )  # fmt: skip
@@ -242,7 +248,8 @@ class TrackerCore:
             return
         out = np.zeros((min(room, 16), 2))
         sep2 = (2 * s.gate_px + k.CELL_PX) ** 2
-        born = k.choose_births(self.cand, nc, self.grid, self.mask, self.grid_w, self.star_m,
+        born = k.choose_births(self.cand, nc, self.grid, self.mask_x, self.mask_y, self.grid_w,
+                               self.star_m,
                                self.star_state, self.kf[k.TX], self.kf[k.TY], s.width, s.height,
                                s.edge_margin_px, sep2, background, out)  # fmt: skip
         for j, (mx, my) in zip(np.flatnonzero(self.star_state == 0), out[:born], strict=False):
@@ -257,19 +264,11 @@ class TrackerCore:
         seen): what one star keeps showing that the anchors do not is its own map error (a
         star confirmed after 20 events is known to a quarter pixel), while the anchors' mean,
         and so the origin, stays put. Without anchors in view, all stars are the reference."""
-        c = np.flatnonzero((self.star_state == 2) & (self.star_n > 0))
-        if c.size < 2:
-            return
-        n, d = self.star_n[c].astype(np.float64), self.star_sum[c, :2]
-        ref = self.star_anchor[c] if self.star_anchor[c].any() else np.ones(c.size, bool)
-        mean = d[ref].sum(axis=0) / n[ref].sum()
-        # offsets from where the star was confirmed: the innovations are from where it is
-        self.star_err[c] += d - n[:, None] * mean + n[:, None] * (self.star_m[c] - self.star_m0[c])
-        self.star_err_n[c] += n
-        prior = float(self.s.confirm_events)
-        self.star_m[c] = self.star_m0[c] + self.star_err[c] / (self.star_err_n[c, None] + prior)
-        moved = np.abs(self.star_m[c] - self.star_marked[c]).max(axis=1) > 0.5
-        for j in c[moved]:
+        moved = np.empty(MAX_STARS, np.int64)
+        n = k.refine_stars(self.star_state, self.star_n, self.star_sum, self.star_anchor,
+                           self.star_err, self.star_err_n, self.star_m0, self.star_m,
+                           self.star_marked, float(self.s.confirm_events), moved)  # fmt: skip
+        for j in moved[:n]:
             self._unmark(j)
             self._mark(j)
 
@@ -344,8 +343,12 @@ class TrackerCore:
             self.star_sum[j], self.star_n[j], self.star_t0[j] = 0.0, 0, t_us
 
     def _drop(self, t_us: int) -> None:
-        """Silent stars and stars off the sensor leave the map."""
+        """Silent stars and stars off the sensor leave the map (looked at every DROP_US: a
+        star off the sensor has no events to steer with anyway)."""
         s = self.s
+        if t_us < self._next_drop_us:
+            return
+        self._next_drop_us = t_us + DROP_US
         used = np.flatnonzero(self.star_state > 0)
         on = self.star_m[used] + self.kf[[k.TX, k.TY]]
         g = s.gate_px
@@ -360,6 +363,11 @@ class TrackerCore:
     def event_spread_px(self) -> float:
         """RMS distance of a star's events from it, per axis (the measurement noise)."""
         return float(np.sqrt(self.kf[k.R]))
+
+    @property
+    def outside_events(self) -> int:
+        """Events off the sensor the stream declares (dropped), since the start."""
+        return int(self.ctr[k.N_OUTSIDE])
 
     @property
     def hot_events(self) -> int:
@@ -377,12 +385,12 @@ class TrackerCore:
 
     def _mark(self, j: int) -> None:
         self.star_marked[j] = self.star_m[j]
-        k.mark_star(self.star_cell, j, *self.star_m[j], self.s.gate_px, self.mask,
-                    self.grid_w, True)  # fmt: skip
+        k.mark_star(self.star_cell, j, *self.star_m[j], self.s.gate_px, self.mask_x,
+                    self.mask_y, self.grid_w, True)  # fmt: skip
 
     def _unmark(self, j: int) -> None:
         k.mark_star(self.star_cell, j, *self.star_marked[j], self.s.gate_px,
-                    self.mask, self.grid_w, False)  # fmt: skip
+                    self.mask_x, self.mask_y, self.grid_w, False)  # fmt: skip
 
     # -- attitude steps -------------------------------------------------------------------
     def _check_jump(self, assigned: int, confirmed: np.ndarray, t_us: int) -> bool:

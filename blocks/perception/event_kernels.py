@@ -24,7 +24,7 @@ CELL_PX = 4  # the grids' cell: a star's core fits in 3 x 3 cells
 TX, TY, VX, VY, P00, P01, P11, T_KF, Q, R, GATE2, MARGIN, R_RATE, QS, TAU = range(15)
 GX, GY, G_UNTIL = range(15, 18)
 # slots of the integer counters ``ctr``
-N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD = range(8)
+N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD, N_OUTSIDE = range(9)
 _NB_DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
 _NB_DY = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
 
@@ -61,6 +61,9 @@ def process_events(
     cap = ring_t.shape[0]
     for i in range(xs.shape[0]):
         x, y, t = np.int64(xs[i]), np.int64(ys[i]), np.int64(ts[i])
+        if x >= width or y >= height:  # off the sensor the stream declares: counted only
+            ctr[N_OUTSIDE] += 1
+            continue
         pix = y * width + x
         e = t // epoch_us
         # hot pixels: counts over two epochs; a pixel is hot when it fires far more often
@@ -239,7 +242,7 @@ def patch(grid, cx, cy, half, grid_mask_x, grid_mask_y, grid_w):
 
 
 @njit(cache=True, nogil=True)
-def choose_births(cand, n_cand, grid, mask, grid_w, star_m, star_state, tx, ty,
+def choose_births(cand, n_cand, grid, mask_x, mask_y, grid_w, star_m, star_state, tx, ty,
                   width, height, margin, sep2, background, out):  # fmt: skip
     """New stars among the candidate cells: a 3 x 3 patch of free events that stands out of
     the background and twice out of the ring of cells around it (a flash or a streak lifts
@@ -248,12 +251,12 @@ def choose_births(cand, n_cand, grid, mask, grid_w, star_m, star_state, tx, ty,
     born = 0
     for i in range(n_cand):
         cx, cy = cand[i, 0], cand[i, 1]
-        n3, mx, my = patch(grid, cx, cy, 1, mask, mask, grid_w)
-        n5, _, _ = patch(grid, cx, cy, 2, mask, mask, grid_w)
+        n3, mx, my = patch(grid, cx, cy, 1, mask_x, mask_y, grid_w)
+        n5, _, _ = patch(grid, cx, cy, 2, mask_x, mask_y, grid_w)
         if n3 < 12 or n3 / 9 < 2.0 * (n5 - n3) / 16 + background / 9:
             continue
-        n3, mx, my = patch(grid, math.floor(mx / CELL_PX), math.floor(my / CELL_PX), 1, mask,
-                           mask, grid_w)  # fmt: skip
+        n3, mx, my = patch(grid, math.floor(mx / CELL_PX), math.floor(my / CELL_PX), 1, mask_x,
+                           mask_y, grid_w)  # fmt: skip
         sx, sy = mx + tx, my + ty
         if not (margin <= sx <= width - 1 - margin and margin <= sy <= height - 1 - margin):
             continue
@@ -277,13 +280,13 @@ def choose_births(cand, n_cand, grid, mask, grid_w, star_m, star_state, tx, ty,
 
 
 @njit(cache=True, nogil=True)
-def mark_star(star_cell, j, mx, my, gate, mask, grid_w, on):
+def mark_star(star_cell, j, mx, my, gate, mask_x, mask_y, grid_w, on):
     """Mark (``on``) or unmark the cells star ``j``'s gate covers around (mx, my)."""
     x0, x1 = math.floor((mx - gate) / CELL_PX), math.floor((mx + gate) / CELL_PX)
     y0, y1 = math.floor((my - gate) / CELL_PX), math.floor((my + gate) / CELL_PX)
     for cy in range(y0, y1 + 1):
         for cx in range(x0, x1 + 1):
-            c = (cx & mask) + (cy & mask) * grid_w
+            c = (cx & mask_x) + (cy & mask_y) * grid_w
             if on and star_cell[c] < 0:
                 star_cell[c] = j
             elif not on and star_cell[c] == j:
@@ -330,3 +333,44 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
     if n == 0:
         return cx, cy, 0, 0, here
     return cx + mx / n, cy + my / n, n, stars, here
+
+
+@njit(cache=True, nogil=True)
+def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n, star_m0,
+                 star_m, star_marked, prior, moved):  # fmt: skip
+    """The confirmed stars' map positions from this tick's innovations (see
+    ``TrackerCore._refine``); writes the stars that moved over half a pixel from where their
+    cells were marked to ``moved``, returns how many."""
+    n_all = n_ref = 0.0
+    dx_all = dy_all = dx_ref = dy_ref = 0.0
+    seen = 0
+    for j in range(star_state.shape[0]):
+        if star_state[j] == 2 and star_n[j] > 0:
+            seen += 1
+            n_all += star_n[j]
+            dx_all += star_sum[j, 0]
+            dy_all += star_sum[j, 1]
+            if star_anchor[j]:
+                n_ref += star_n[j]
+                dx_ref += star_sum[j, 0]
+                dy_ref += star_sum[j, 1]
+    if seen < 2:
+        return 0
+    if n_ref == 0:
+        n_ref, dx_ref, dy_ref = n_all, dx_all, dy_all
+    mx, my = dx_ref / n_ref, dy_ref / n_ref
+    k = 0
+    for j in range(star_state.shape[0]):
+        if star_state[j] == 2 and star_n[j] > 0:
+            n = star_n[j]
+            # offsets from where the star was confirmed: the innovations are from where it is
+            star_err[j, 0] += star_sum[j, 0] - n * mx + n * (star_m[j, 0] - star_m0[j, 0])
+            star_err[j, 1] += star_sum[j, 1] - n * my + n * (star_m[j, 1] - star_m0[j, 1])
+            star_err_n[j] += n
+            star_m[j, 0] = star_m0[j, 0] + star_err[j, 0] / (star_err_n[j] + prior)
+            star_m[j, 1] = star_m0[j, 1] + star_err[j, 1] / (star_err_n[j] + prior)
+            if max(abs(star_m[j, 0] - star_marked[j, 0]),
+                   abs(star_m[j, 1] - star_marked[j, 1])) > 0.5:  # fmt: skip
+                moved[k] = j
+                k += 1
+    return k

@@ -53,7 +53,8 @@ class EventStarTracker(Block):
     def start(self) -> None:
         self.core: TrackerCore | None = None
         self._done_us = -1  # events before this were processed by an earlier tick
-        self.jumps = self.outside = 0
+        self.jumps = 0
+        self.warned = False  # events off the sensor were named
 
     def _setup(self, b: EventBatch) -> None:
         names = CoreSettings.__dataclass_fields__.keys() - {"width", "height"}
@@ -74,9 +75,13 @@ class EventStarTracker(Block):
         else:
             ev = ev[:0] if ev is not None else np.zeros(0, [("x", "u2"), ("y", "u2"), ("t", "i8")])
         self._done_us = max(self._done_us, b.t_end_us)
-        if len(ev) and (int(ev["x"].max()) >= b.width or int(ev["y"].max()) >= b.height):
-            ev = self._inside(ev, b)
-        r = core.tick(ev["x"], ev["y"], ev["p"], ev["t"], b.t_end_us)
+        outside = core.outside_events
+        # contiguous columns: the compiled loop reads strided fields of a record array ~3x
+        # slower than a copy costs
+        x, y, p, t = (np.ascontiguousarray(ev[f]) for f in ("x", "y", "p", "t"))
+        r = core.tick(x, y, p, t, b.t_end_us)
+        if core.outside_events > outside and not self.warned:
+            self._warn_outside(ev, b)
         if r.jumped:
             self.jumps += 1
         if core.origin_t_us is None:
@@ -114,20 +119,17 @@ class EventStarTracker(Block):
             self.map_view.publish(tracker_map(m, np.zeros(2), m, seen, seen, t_us=b.t_end_us,
                                               t_end_us=b.t_end_us, state=state))  # fmt: skip
 
-    def _inside(self, ev, b: EventBatch):
-        """The events on the sensor the batch declares; the others are counted, and named
-        once (a recording whose header gives another geometry than its events)."""
-        inside = (ev["x"] < b.width) & (ev["y"] < b.height)
-        if not self.outside:
-            bad = ev[~inside][0]
-            self.warn(f"events outside the {b.width} x {b.height} sensor the stream declares "
-                      f"(first: x={int(bad['x'])}, y={int(bad['y'])} at t={int(bad['t'])} us): "
-                      "dropped and counted")  # fmt: skip
-        self.outside += int((~inside).sum())
-        return ev[inside]
+    def _warn_outside(self, ev, b: EventBatch) -> None:
+        """Name, once, events off the sensor the stream declares (a recording whose header
+        gives another geometry than its events): the tracker drops and counts them."""
+        bad = ev[(ev["x"] >= b.width) | (ev["y"] >= b.height)][0]
+        self.warn(f"events outside the {b.width} x {b.height} sensor the stream declares "
+                  f"(first: x={int(bad['x'])}, y={int(bad['y'])} at t={int(bad['t'])} us): "
+                  "dropped and counted")  # fmt: skip
+        self.warned = True
 
     def stop(self) -> None:
-        self.metric(f"{self.name}_outside_events", self.outside)
         self.metric(f"{self.name}_jumps", self.jumps)
         if self.core is not None:
+            self.metric(f"{self.name}_outside_events", self.core.outside_events)
             self.metric(f"{self.name}_hot_pixel_events", int(self.core.hot_events))
