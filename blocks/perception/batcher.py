@@ -45,7 +45,10 @@ class Batcher(Block):
             raise ParamError("give window_ms, window_hz or window_events")
 
     def start(self) -> None:
-        self._buf = np.zeros(0, EVENT_DTYPE)  # sorted, deduplicated, not yet fully used
+        # the events not yet fully used (sorted, deduplicated): _store[_lo:_hi], appended to
+        # in place, so a sliding window's tick copies its new events, not the window
+        self._store = np.zeros(0, EVENT_DTYPE)
+        self._lo = self._hi = 0
         self._size = (1280, 720)
         hop_ms = 1000.0 / self.window_hz if self.window_hz > 0 else self.window_ms
         self.hop_us = int(round(hop_ms * 1000))
@@ -74,16 +77,35 @@ class Batcher(Block):
         """Keep the buffer sorted by time and free of duplicates, once per event (windows
         then only slice it, however much they overlap)."""
         buf = self._buf
-        if buf.size and ev.size and ev["t"][0] < buf["t"][-1]:
+        merged = bool(buf.size and ev.size and ev["t"][0] < buf["t"][-1])
+        if merged:
             ev = np.concatenate([buf, ev])  # out of order across packets: merge
-            buf = buf[:0]
         if ev.size > 1 and np.any(ev["t"][1:] < ev["t"][:-1]):
             ev = ev[np.argsort(ev["t"], kind="stable")]
         dup = _duplicates(ev)
         if dup is not None:
             self.duplicates += int(dup.sum())
             ev = ev[~dup]
-        self._buf = np.concatenate([buf, ev]) if buf.size else ev
+        if merged:
+            self._store, self._lo, self._hi = ev, 0, ev.size
+        else:
+            self._append(ev)
+
+    @property
+    def _buf(self) -> np.ndarray:
+        return self._store[self._lo : self._hi]
+
+    def _append(self, ev: np.ndarray) -> None:
+        """Add events after the buffered ones; when the store is full, the live events move
+        to a new one twice their size (windows already published keep the old one)."""
+        n = ev.size
+        if self._hi + n > self._store.size:
+            live = self._buf
+            store = np.empty(max(2 * (live.size + n), 4096), EVENT_DTYPE)
+            store[: live.size] = live
+            self._store, self._lo, self._hi = store, 0, live.size
+        self._store[self._hi : self._hi + n] = ev
+        self._hi += n
 
     def _emit_window(self, t_us: int) -> None:
         t1 = self._next_end
@@ -93,12 +115,13 @@ class Batcher(Block):
         self._publish(self._buf[lo:hi], t0, t1, max(t_us, t1))
         self._win_start, self._next_end = t1, t1 + self.hop_us
         # drop what no later window needs
-        self._buf = self._buf[np.searchsorted(t, self._next_end - self.window_us) :]
+        self._lo += int(np.searchsorted(t, self._next_end - self.window_us))
 
     def _emit_counted(self, pkt: EventPacket) -> None:
         n = self.window_events
-        while self._buf.size >= n:
-            chunk, self._buf = self._buf[:n], self._buf[n:]
+        while self._hi - self._lo >= n:
+            chunk = self._buf[:n]
+            self._lo += n
             t1 = int(chunk["t"][-1]) + 1
             self._publish(chunk, max(self._win_start, int(chunk["t"][0])), t1, pkt.t_us)
             self._win_start = t1

@@ -374,3 +374,17 @@ def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n
                 moved[k] = j
                 k += 1
     return k
+
+
+@njit(cache=True, nogil=True)
+def first_at_or_after(ts, value):
+    """The first index of sorted ``ts`` whose value is at least ``value`` (np.searchsorted,
+    left; on a strided column of a record array without copying it first)."""
+    lo, hi = 0, ts.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if ts[mid] < value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo

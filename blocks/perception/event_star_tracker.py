@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ultrafine.blocks.messages.perception import EventBatch, FilterState, TrackerMap
+from ultrafine.blocks.perception import event_kernels as kernels
 from ultrafine.blocks.perception.event_core import CoreSettings, TrackerCore
 from ultrafine.blocks.perception.tracker_view import tracker_map
 from ultrafine.runtime.block import Block, Input, Output, on
@@ -70,7 +71,7 @@ class EventStarTracker(Block):
             core = self.core
         ev = b.events
         if ev is not None and len(ev):
-            first = int(np.searchsorted(ev["t"], self._done_us)) if self._done_us >= 0 else 0
+            first = kernels.first_at_or_after(ev["t"], self._done_us) if self._done_us >= 0 else 0
             ev = ev[first:]
         else:
             ev = ev[:0] if ev is not None else np.zeros(0, [("x", "u2"), ("y", "u2"), ("t", "i8")])
