@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.blocks.messages.perception import EventBatch, FilterState, TrackerMap
 from ultrafine.blocks.perception import event_kernels as kernels
 from ultrafine.blocks.perception.event_core import CoreSettings, TrackerCore
@@ -46,6 +47,8 @@ class EventStarTracker(Block):
     hot_ratio = Param(8.0, doc="how much faster than its busiest neighbour a hot pixel fires",
                       gt=1)  # fmt: skip
     max_stars = Param(60, doc="most stars in the map", min=3, max=64)
+    tick_ms = Param(10.0, doc="a longer window is worked through in ticks this long (the "
+                    "once-a-tick work: origin, new stars, steps)", unit="ms", gt=0.1, max=1000)
     latency_ms = Param(0.0, doc="how far event centroids lag the star (a ground calibration): "
                        "estimates are stamped this much earlier", unit="ms", min=0)  # fmt: skip
     origin_after_s = Param(0.0, doc="take the map origin only after this graph time", unit="s",
@@ -74,17 +77,26 @@ class EventStarTracker(Block):
             first = kernels.first_at_or_after(ev["t"], self._done_us) if self._done_us >= 0 else 0
             ev = ev[first:]
         else:
-            ev = ev[:0] if ev is not None else np.zeros(0, [("x", "u2"), ("y", "u2"), ("t", "i8")])
+            ev = ev[:0] if ev is not None else np.zeros(0, EVENT_DTYPE)
+        since_us = max(self._done_us, b.t_start_us)
         self._done_us = max(self._done_us, b.t_end_us)
         outside = core.outside_events
         # contiguous columns: the compiled loop reads strided fields of a record array ~3x
         # slower than a copy costs
         x, y, p, t = (np.ascontiguousarray(ev[f]) for f in ("x", "y", "p", "t"))
-        r = core.tick(x, y, p, t, b.t_end_us)
+        # a long window is worked through in ticks of at most tick_ms, so that what the
+        # tracker does once a tick (the origin, new stars, steps) does not depend on it
+        tick_us = int(self.tick_ms * 1000)
+        ends = list(range(since_us + tick_us, b.t_end_us, tick_us)) + [b.t_end_us]
+        cuts = np.searchsorted(t, ends[:-1]).tolist() + [t.size]
+        lo, jumped = 0, False
+        for end, hi in zip(ends, cuts, strict=True):
+            r = core.tick(x[lo:hi], y[lo:hi], p[lo:hi], t[lo:hi], end)
+            jumped |= r.jumped
+            self.jumps += r.jumped
+            lo = hi
         if core.outside_events > outside and not self.warned:
             self._warn_outside(ev, b)
-        if r.jumped:
-            self.jumps += 1
         if core.origin_t_us is None:
             state = "acquiring"
         else:
@@ -111,7 +123,7 @@ class EventStarTracker(Block):
                 vx_px_s=float(r.vx_px_s),
                 vy_px_s=float(r.vy_px_s),
                 state_cov=r.cov,
-                gated=r.jumped,
+                gated=jumped,
                 gated_total=self.jumps,
             )
         )

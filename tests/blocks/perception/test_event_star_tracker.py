@@ -191,3 +191,28 @@ def test_a_recording_that_starts_inside_a_step_is_tracked_from_its_first_windows
     assert first <= 5  # within 50 ms
     err, n = errors(states, settling, after_us=100_000)
     assert n >= 45 and np.abs(err).max() < 0.3
+
+
+def test_a_long_window_is_worked_through_as_short_ticks():
+    def stream_for(seed):
+        rng = np.random.default_rng(seed)
+        stars = sky(rng, 10)
+
+        def drift(t):
+            t = np.asarray(t, dtype=float) / 1e6
+            return np.column_stack([20 * t, 5 * t])
+
+        return lambda a, b: events_of(rng, stars, drift, a, b)
+
+    make = stream_for(12)
+    chunks = [make(i * TICK_US, (i + 1) * TICK_US) for i in range(100)]
+    short, _ = run(lambda a, b: chunks[a // TICK_US], 100)
+    h = BlockHarness(EventStarTracker, outputs=("state",))
+    for i in range(10):  # the same events in 100 ms windows
+        t0, t1 = i * 10 * TICK_US, (i + 1) * 10 * TICK_US
+        h.feed("events", EventBatch(t_us=t1, t_start_us=t0, t_end_us=t1,
+                                    events=np.concatenate(chunks[i * 10:(i + 1) * 10])))  # fmt: skip
+    long = h.outputs["state"]
+    assert [(s.x_px, s.y_px, s.valid) for s in long] == [
+        (s.x_px, s.y_px, s.valid) for s in short[9::10]
+    ]
