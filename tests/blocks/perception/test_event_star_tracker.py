@@ -210,8 +210,8 @@ def test_a_long_window_is_worked_through_as_short_ticks():
     h = BlockHarness(EventStarTracker, outputs=("state",))
     for i in range(10):  # the same events in 100 ms windows
         t0, t1 = i * 10 * TICK_US, (i + 1) * 10 * TICK_US
-        h.feed("events", EventBatch(t_us=t1, t_start_us=t0, t_end_us=t1,
-                                    events=np.concatenate(chunks[i * 10:(i + 1) * 10])))  # fmt: skip
+        ev = np.concatenate(chunks[i * 10 : (i + 1) * 10])
+        h.feed("events", EventBatch(t_us=t1, t_start_us=t0, t_end_us=t1, events=ev))
     long = h.outputs["state"]
     assert [(s.x_px, s.y_px, s.valid) for s in long] == [
         (s.x_px, s.y_px, s.valid) for s in short[9::10]
