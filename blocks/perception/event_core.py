@@ -9,9 +9,10 @@ Each tick hands the events that are new since the last one to :meth:`TrackerCore
 * events of no star accumulate in a motion-compensated grid over the last ``memory_ms``;
   a patch that stands out of the background and of its surroundings becomes a star on
   probation, confirmed after ``confirm_events`` events (its map position is their mean);
-* when the stars' events stop while free events pile up (an attitude step), the free
-  events of the last few ms are matched to the map (``matching.best_translation``) and the
-  filter restarts at the new translation with zero velocity: no overshoot;
+* an attitude step (``event_steps.py``: free events jumping above their mean, or the
+  stars' own events silent) is voted for by the newest events against the map; the
+  filter restarts at the new translation, and the old place's events are ignored for a
+  while: no overshoot;
 * stars silent for ``drop_ms`` or off the sensor leave the map.
 
 Work per tick is proportional to the new events (plus the free events leaving the grid,
@@ -26,15 +27,13 @@ import math
 import numpy as np
 
 from ultrafine.blocks.perception import event_kernels as k
+from ultrafine.blocks.perception.event_steps import StepWatch
 
 MAX_STARS = 64
 DROP_US = 20_000
 BIAS_EVENTS = 200  # the events a tick's innovation bias is judged on, at most
 GHOST_US = 150_000  # after a step, events nearer the old place are ignored this long
 ON_RING = 1 << 14  # the newest ON events, kept to match a step on (a power of two)
-MATCH_EVENTS = 2000  # a step is matched on the newest free events, at most this many,
-MATCH_STARS = 30  # against at most this many stars (those with the most events)
-MATCH_BIN_PX = 2.0  # the translation votes' bins
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,14 +55,6 @@ class CoreSettings:
     hot_min_rate_hz: float = 20.0
     hot_ratio: float = 8.0
     max_stars: int = 60
-
-
-@dataclasses.dataclass
-class Jump:
-    """A step found in the free events: the translation to add, and the events behind it."""
-
-    t: np.ndarray
-    events: int
 
 
 @dataclasses.dataclass
@@ -118,7 +109,6 @@ class TrackerCore:
         self.on_y = np.zeros(ON_RING, np.int16)
         self.on_t = np.full(ON_RING, -1, np.int64)
         self.cand = np.zeros((512, 2), np.int64)
-        self._hist: np.ndarray | None = None  # the step votes' histogram (reused)
         self.kf = np.zeros(18)
         self.kf[k.TAU] = s.velocity_tau_ms / 1000
         self.kf[k.QS] = 1.0
@@ -128,7 +118,6 @@ class TrackerCore:
         self._restart_filter(np.zeros(2), 1.0, 0)
         self.kf[k.R] = 1.0
         self.ctr = np.zeros(9, np.int64)
-        self.assigned_avg = 0.0
         self.free_rate = 0.0  # free events per us, over the grid's memory
         self.event_rate = 0.0  # events per us, a running mean over ticks
         self.ticks = 0
@@ -136,10 +125,8 @@ class TrackerCore:
         self.origin_t_us = None
         self.origin_window_us = (0, 0)
         self._next_drop_us = 0
-        self.jumps = self.weak_ticks = 0
-        self.free_avg = 0.0  # free events per tick, a running mean over the ticks
-        self.biased_ticks = 0
-        self.burst_ticks = 0  # ticks left to look for a step after a burst of free events
+        self.jumps = self.biased_ticks = 0
+        self.steps = StepWatch(s.search_px, s.min_stars, s.memory_ms)
 
     # -- the tick -----------------------------------------------------------------------
     def tick(self, x, y, p, t, t_end_us: int) -> TickResult:
@@ -188,9 +175,9 @@ class TrackerCore:
             # no new stars while the map's stars are silent: after a step, stars born where
             # the field went would anchor the map there, at the old translation
             ghosts = t_end_us < self.kf[k.G_UNTIL]  # the old place's events are no new stars
-            if not jumped and not (self.weak_ticks or self.burst_ticks or ghosts):
+            if not jumped and not (self.steps.watching or ghosts):
                 self._spawn(background)
-            self._review(t_end_us, confirm=not (self.weak_ticks or self.burst_ticks))
+            self._review(t_end_us, confirm=not self.steps.watching)
         confirmed = self.star_state == 2
         seen = int(np.count_nonzero(confirmed & (self.star_tick > 0)))
         recent = confirmed & (self.star_last >= t_end_us - max(3 * span, 30_000))
@@ -394,64 +381,33 @@ class TrackerCore:
 
     # -- attitude steps -------------------------------------------------------------------
     def _check_jump(self, assigned: int, confirmed: np.ndarray, t_us: int) -> bool:
-        """A step: the confirmed stars' events stop while free ones appear. The free events
-        of the last 10 ms, as blobs, matched to the map on the sensor give the new
-        translation; the filter restarts there with zero velocity."""
-        free = int(self.ctr[k.N_FREE])
-        burst = self._free_burst(free)
-        if self.origin_t_us is None or not confirmed.any():
+        """An attitude step (``event_steps.py``): the filter restarts where the field went,
+        its velocity kept (a step's motion is over; a harmonic's goes on) and its position
+        open; for GHOST_US the old place's events are ignored."""
+        tracking = self.origin_t_us is not None and bool(confirmed.any())
+        back_us = self.steps.look(self.ticks, int(self.ctr[k.N_FREE]), assigned, tracking)
+        if back_us is None:
             return False
-        weak = assigned < 0.3 * self.assigned_avg and free > assigned
-        if weak:
-            self.weak_ticks += 1
+        if back_us == 0:
+            x, y, _ = self._recent_on(t_us - 10_000)
         else:
-            self.assigned_avg = 0.9 * self.assigned_avg + 0.1 * assigned
-            self.weak_ticks = 0
-        if burst:
-            self.burst_ticks = 5  # look for a step for the next ticks too: it may not be over
-        elif self.burst_ticks:
-            self.burst_ticks -= 1
-        # a few quiet ticks are chance (stars in a hold fire in bursts): a long silence is
-        # looked into every 5th tick
-        if not (self.burst_ticks or (self.weak_ticks and self.weak_ticks % 5 == 0)):
+            x, y, _ = self._recent_free(t_us - back_us, on_only=False)
+        if x.size < 8:
             return False
-        # right after a burst, the ON events of the last 10 ms (the field's new place);
-        # while the stars stay silent, all free events over up to ``memory_ms``
-        if self.burst_ticks:
-            ev = self._recent_on(t_us - 10_000)
-        else:
-            span_us = min(10_000 * self.weak_ticks, int(self.s.memory_ms * 1000))
-            ev = self._recent_free(t_us - span_us, on_only=False)
-        if ev[0].size < 8:
+        idx = np.flatnonzero(confirmed)
+        idx = idx[np.argsort(-self.star_err_n[idx], kind="stable")]  # the busiest first
+        stars = self.star_m[idx] + self.kf[[k.TX, k.TY]]
+        jump = self.steps.vote(x, y, stars, max(2.0, 0.5 * self.gate_px))
+        if jump is None:
             return False
-        match = self._match(ev, confirmed)
-        if match is None:
-            if self.weak_ticks > 200:  # long lost: forget the past average
-                self.assigned_avg *= 0.5
-            return False
-        # the blobs may be caught mid-step: the filter starts open, the events then pull it in
         self.kf[k.GX], self.kf[k.GY] = self.kf[k.TX], self.kf[k.TY]
         self.kf[k.G_UNTIL] = t_us + GHOST_US
-        v = self.kf[[k.VX, k.VY]].copy()  # a step's motion is over; a harmonic's goes on
-        self._restart_filter(self.kf[[k.TX, k.TY]] + match.t, 1.0, t_us)
+        v = self.kf[[k.VX, k.VY]].copy()
+        self._restart_filter(self.kf[[k.TX, k.TY]] + jump.t, 1.0, t_us)
         self.kf[k.VX], self.kf[k.VY] = v
         self._clear_free()
         self.jumps += 1
-        self.weak_ticks = self.burst_ticks = 0
         return True
-
-    def _free_burst(self, free: int) -> bool:
-        """Whether this tick's free events are far above their running mean (a step lights
-        the stars' paths); the mean follows every tick, slowly through a burst (a denser sky
-        than before is soon the norm)."""
-        if self.ticks <= 1:
-            self.free_avg = float(free)
-        # (beyond chance, and a quarter above the mean: a moving field's free events vary
-        # more than chance would have them)
-        burst = free > max(self.free_avg + 5 * np.sqrt(self.free_avg), 1.25 * self.free_avg) + 20
-        a = 0.01 if burst else 0.1
-        self.free_avg = (1 - a) * self.free_avg + a * free
-        return burst
 
     def _recent_on(self, since_us: int):
         """All ON events since ``since_us`` (the newest ON_RING at most), assigned or free:
@@ -480,28 +436,6 @@ class TrackerCore:
         if a < b:
             return self.ring_t[a:b]
         return np.concatenate([self.ring_t[a:], self.ring_t[:b]])
-
-    def _match(self, ev, confirmed: np.ndarray):
-        """Where the free events put the map (``event_kernels.vote_translation``): the
-        newest MATCH_EVENTS of them against the MATCH_STARS busiest confirmed stars. A
-        :class:`Jump` if enough stars agree on a translation away from the present one."""
-        x, y, _ = (a[-MATCH_EVENTS:] for a in ev)
-        idx = np.flatnonzero(confirmed)
-        idx = idx[np.argsort(-self.star_err_n[idx], kind="stable")[:MATCH_STARS]]
-        on = self.star_m[idx] + self.kf[[k.TX, k.TY]]
-        search = self.s.search_px
-        nb = 2 * int(np.ceil(search / MATCH_BIN_PX))
-        if self._hist is None or self._hist.shape[0] != nb:
-            self._hist = np.zeros((nb, nb), np.int32)
-        dx, dy, events, stars, here = k.vote_translation(
-            x.astype(np.float64), y.astype(np.float64), on[:, 0].copy(), on[:, 1].copy(),
-            search, MATCH_BIN_PX, 1.5, self._hist)  # fmt: skip
-        need = min(max(self.s.min_stars, int(0.4 * idx.size)), idx.size)
-        if stars < need or float(np.hypot(dx, dy)) < max(2.0, 0.5 * self.gate_px):
-            return None  # no agreement, or where it was: no step
-        if events < 1.5 * here:
-            return None  # the stars where they are explain nearly as many (a turn, a lag)
-        return Jump(np.array([dx, dy]), events)
 
     def _clear_free(self) -> None:
         k.expire_free(np.iinfo(np.int64).max, self.ctr, self.grid, self.ring_cell,

@@ -1,0 +1,104 @@
+"""Attitude steps in an event stream: when to look for one, and where the field went.
+
+A step (a thruster firing, a slew settling) moves the star field several pixels within
+milliseconds. Its signs, tick by tick: the free events (those of no map star) jump above
+their running mean, because the step lights the stars' paths; or the map stars' own
+events fall silent while free ones go on. Then the newest events vote, pair by pair with
+the map's stars, for the translation that puts most of them on stars
+(``event_kernels.vote_translation``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ultrafine.blocks.perception import event_kernels as k
+
+MATCH_EVENTS = 2000  # a step is matched on the newest events, at most this many,
+MATCH_STARS = 30  # against at most this many stars (those with the most events)
+MATCH_BIN_PX = 2.0  # the translation votes' bins
+BURST_TICKS = 5  # after a burst, look for a step this many ticks (it may not be over)
+SILENT_EVERY = 5  # while the stars stay silent, look every this many ticks
+
+
+@dataclasses.dataclass
+class Jump:
+    """A step found: the translation to add, and the events behind it."""
+
+    t: np.ndarray
+    events: int
+
+
+class StepWatch:
+    """The running statistics that say when to look for a step, and the vote."""
+
+    def __init__(self, search_px: float, min_stars: int, memory_ms: float) -> None:
+        self.search_px, self.min_stars, self.memory_ms = search_px, min_stars, memory_ms
+        self.free_avg = 0.0  # free events per tick, a running mean over the ticks
+        self.assigned_avg = 0.0  # events of map stars per tick, over the ticks they were seen
+        self.weak_ticks = 0  # ticks in a row the map stars were silent
+        self.burst_ticks = 0  # ticks left to look for a step after a burst of free events
+        self._hist: np.ndarray | None = None  # the votes' histogram (reused)
+
+    def look(self, tick: int, free: int, assigned: int, tracking: bool) -> int | None:
+        """Whether to look for a step this tick: None, 0 (a burst: match the ON events of
+        the last 10 ms, where the field is now) or how far back (us) to match the free
+        events (the stars have been silent that long)."""
+        burst = self._free_burst(tick, free)
+        if not tracking:
+            return None
+        if assigned < 0.3 * self.assigned_avg and free > assigned:
+            self.weak_ticks += 1
+        else:
+            self.assigned_avg = 0.9 * self.assigned_avg + 0.1 * assigned
+            self.weak_ticks = 0
+        if burst:
+            self.burst_ticks = BURST_TICKS
+        elif self.burst_ticks:
+            self.burst_ticks -= 1
+        if self.burst_ticks:
+            return 0
+        # a few quiet ticks are chance (stars in a hold fire in bursts)
+        if self.weak_ticks and self.weak_ticks % SILENT_EVERY == 0:
+            return min(10_000 * self.weak_ticks, int(self.memory_ms * 1000))
+        return None
+
+    def _free_burst(self, tick: int, free: int) -> bool:
+        """Whether this tick's free events are far above their running mean; the mean
+        follows every tick, slowly through a burst (a denser sky is soon the norm)."""
+        if tick <= 1:
+            self.free_avg = float(free)
+        # beyond chance, and a quarter above the mean: a moving field's free events vary
+        # more than chance would have them
+        burst = free > max(self.free_avg + 5 * np.sqrt(self.free_avg), 1.25 * self.free_avg) + 20
+        a = 0.01 if burst else 0.1
+        self.free_avg = (1 - a) * self.free_avg + a * free
+        return burst
+
+    def vote(self, x: np.ndarray, y: np.ndarray, stars_px: np.ndarray, min_move_px: float):
+        """Where the events (x, y) put the stars (``stars_px``: on the sensor now, busiest
+        first): a :class:`Jump` if enough stars agree on a translation at least
+        ``min_move_px`` away that explains clearly more events than the stars where they
+        are (a turn or a lag would explain as many), else None."""
+        x, y, stars_px = x[-MATCH_EVENTS:], y[-MATCH_EVENTS:], stars_px[:MATCH_STARS]
+        nb = 2 * int(np.ceil(self.search_px / MATCH_BIN_PX))
+        if self._hist is None or self._hist.shape[0] != nb:
+            self._hist = np.zeros((nb, nb), np.int32)
+        dx, dy, events, stars, here = k.vote_translation(
+            x.astype(np.float64), y.astype(np.float64), stars_px[:, 0].copy(),
+            stars_px[:, 1].copy(), self.search_px, MATCH_BIN_PX, 1.5, self._hist)  # fmt: skip
+        n = stars_px.shape[0]
+        need = min(max(self.min_stars, int(0.4 * n)), n)
+        if stars < need or float(np.hypot(dx, dy)) < min_move_px or events < 1.5 * here:
+            if self.weak_ticks > 200:  # long lost: forget the past average
+                self.assigned_avg *= 0.5
+            return None
+        self.weak_ticks = self.burst_ticks = 0
+        return Jump(np.array([dx, dy]), events)
+
+    @property
+    def watching(self) -> bool:
+        """Whether a step may be under way (no new stars then)."""
+        return bool(self.weak_ticks or self.burst_ticks)
