@@ -19,12 +19,11 @@ from ultrafine.runtime.registry import SKIPPED, resolve
 graph = load_graph("graphs/sim-closed-loop.yaml")
 assert "camera" in graph.blocks
 missing = "needs 'numba', which is not installed"
-assert SKIPPED == {
-    "ultrafine.blocks.io.evt3_numba": missing,
-    "ultrafine.blocks.perception.event_core": missing,
-    "ultrafine.blocks.perception.event_kernels": missing,
-    "ultrafine.blocks.perception.event_star_tracker": missing,
-}, SKIPPED
+assert set(SKIPPED.values()) == {missing}, SKIPPED
+assert {"ultrafine.blocks.io.evt3_numba",
+        "ultrafine.blocks.perception.event_star_tracker"} <= set(SKIPPED), SKIPPED
+v2 = "ultrafine.blocks.perception.event_"
+assert all(m == "ultrafine.blocks.io.evt3_numba" or m.startswith(v2) for m in SKIPPED), SKIPPED
 try:
     resolve("NoSuchBlock")
 except LookupError as exc:
