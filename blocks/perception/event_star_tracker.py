@@ -81,8 +81,8 @@ class EventStarTracker(Block):
         since_us = max(self._done_us, b.t_start_us)
         self._done_us = max(self._done_us, b.t_end_us)
         outside = core.outside_events
-        # contiguous columns: the compiled loop reads strided fields of a record array ~3x
-        # slower than a copy costs
+        # contiguous columns for the compiled loop (a few percent faster on steps-s1 than
+        # reading the record array's strided fields, the copies included)
         x, y, p, t = (np.ascontiguousarray(ev[f]) for f in ("x", "y", "p", "t"))
         # a long window is worked through in ticks of at most tick_ms, so that what the
         # tracker does once a tick (the origin, new stars, steps) does not depend on it
