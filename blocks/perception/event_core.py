@@ -30,6 +30,7 @@ from ultrafine.blocks.perception import event_kernels as k
 from ultrafine.blocks.perception.event_steps import StepWatch
 
 MAX_STARS = 64
+VALID_US = 100_000  # an estimate is valid while min_stars stars were seen this recently
 DROP_US = 20_000
 BIAS_EVENTS = 200  # the events a tick's innovation bias is judged on, at most
 GHOST_US = 150_000  # after a step, events nearer the old place are ignored this long
@@ -180,7 +181,7 @@ class TrackerCore:
             self._review(t_end_us, confirm=not self.steps.watching)
         confirmed = self.star_state == 2
         seen = int(np.count_nonzero(confirmed & (self.star_tick > 0)))
-        recent = confirmed & (self.star_last >= t_end_us - max(3 * span, 30_000))
+        recent = confirmed & (self.star_last >= t_end_us - max(3 * span, VALID_US))
         valid = self.origin_t_us is not None and int(np.count_nonzero(recent)) >= s.min_stars
         kf = self.kf
         cov = _cov4(kf)
