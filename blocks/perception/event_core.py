@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from ultrafine.blocks.perception import event_kernels as k
+from ultrafine.blocks.perception.event_rings import FreeRing, OnRing, pow2
 from ultrafine.blocks.perception.event_steps import StepWatch
 
 MAX_STARS = 64
@@ -34,7 +35,6 @@ VALID_US = 100_000  # an estimate is valid while min_stars stars were seen this 
 DROP_US = 20_000
 BIAS_EVENTS = 200  # the events a tick's innovation bias is judged on, at most
 GHOST_US = 150_000  # after a step, events nearer the old place are ignored this long
-ON_RING = 1 << 14  # the newest ON events, kept to match a step on (a power of two)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,7 +87,7 @@ class TrackerCore:
         self.epoch_us = 250_000
         self.hot_min = max(int(round(s.hot_min_rate_hz * 1.5 * self.epoch_us / 1e6)), 4)
         # wrapped grids a power of two wide and high, beyond the sensor (a few cells more)
-        gw, gh = (_pow2(n // k.CELL_PX + 8) for n in (s.width, s.height))
+        gw, gh = (pow2(n // k.CELL_PX + 8) for n in (s.width, s.height))
         self.grid_w, self.mask_x, self.mask_y = gw, gw - 1, gh - 1
         self.grid = np.zeros((gw * gh, 3), np.float32)
         self.star_cell = np.full(gw * gh, -1, np.int16)
@@ -105,10 +105,8 @@ class TrackerCore:
         self.star_m0 = np.zeros((MAX_STARS, 2))  # where the star was confirmed
         self.star_anchor = np.zeros(MAX_STARS, bool)  # one of the origin's stars
         self.star_marked = np.zeros((MAX_STARS, 2))  # where its cells were marked
-        self._alloc_ring(1 << 16)
-        self.on_x = np.zeros(ON_RING, np.int16)
-        self.on_y = np.zeros(ON_RING, np.int16)
-        self.on_t = np.full(ON_RING, -1, np.int64)
+        self.free = FreeRing()
+        self.ons = OnRing()
         self.cand = np.zeros((512, 2), np.int64)
         self.kf = np.zeros(18)
         self.kf[k.TAU] = s.velocity_tau_ms / 1000
@@ -141,7 +139,7 @@ class TrackerCore:
             self.event_rate = (1 - a) * self.event_rate + a * n / span
         self.ticks += 1
         self.last_t = t_end_us
-        self._ensure_ring(n)
+        self.free.ensure(self.ctr, n)
         ctr = self.ctr
         ctr[k.N_ASSIGNED] = ctr[k.N_FREE] = ctr[k.N_CAND] = ctr[k.N_UPDATES] = 0
         self.star_tick[:] = 0
@@ -159,13 +157,11 @@ class TrackerCore:
                 self.star_cell, self.star_m, self.star_state, self.star_sum, self.star_n,
                 self.star_last, self.star_tick, self.star_t0,
                 self.grid, self.mask_x, self.mask_y, self.grid_w,
-                self.ring_cell, self.ring_dx, self.ring_dy, self.ring_x, self.ring_y,
-                self.ring_p, self.ring_t, self.cand, spawn_min, self.on_x, self.on_y, self.on_t,
+                *self.free.arrays(), self.cand, spawn_min, self.ons.x, self.ons.y, self.ons.t,
             )  # fmt: skip
         self._adapt_q()
         self._predict_to(t_end_us)
-        k.expire_free(t_end_us - memory_us, self.ctr, self.grid, self.ring_cell, self.ring_dx,
-                      self.ring_dy, self.ring_t)  # fmt: skip
+        self.free.expire(self.ctr, self.grid, t_end_us - memory_us)
         in_ring = int(self.ctr[k.FREE_HEAD] - self.ctr[k.FREE_TAIL])
         self.free_rate = in_ring / memory_us
         confirmed = self.star_state == 2
@@ -390,9 +386,9 @@ class TrackerCore:
         if back_us is None:
             return False
         if back_us == 0:
-            x, y, _ = self._recent_on(t_us - 10_000)
+            x, y, _ = self.ons.since(self.ctr, t_us - 10_000)
         else:
-            x, y, _ = self._recent_free(t_us - back_us, on_only=False)
+            x, y, _ = self.free.since(self.ctr, t_us - back_us, on_only=False)
         if x.size < 8:
             return False
         idx = np.flatnonzero(confirmed)
@@ -410,67 +406,8 @@ class TrackerCore:
         self.jumps += 1
         return True
 
-    def _recent_on(self, since_us: int):
-        """All ON events since ``since_us`` (the newest ON_RING at most), assigned or free:
-        the vote then weighs where the stars were against where they are now."""
-        head = int(self.ctr[k.ON_HEAD])
-        n = min(head, ON_RING)
-        idx = np.arange(head - n, head) & (ON_RING - 1)
-        idx = idx[int(np.searchsorted(self.on_t[idx], since_us)):]
-        return self.on_x[idx], self.on_y[idx], self.on_t[idx]
-
-    def _recent_free(self, since_us: int, on_only: bool):
-        """The free events since ``since_us``; ``on_only``: ON events, where the stars are
-        now (after a step, the pixels they left keep firing OFF events for tens of ms)."""
-        tail, head = int(self.ctr[k.FREE_TAIL]), int(self.ctr[k.FREE_HEAD])
-        first = tail + int(np.searchsorted(self._ring_times(tail, head), since_us))
-        idx = np.arange(first, head) % self.ring_t.size
-        if on_only:
-            idx = idx[self.ring_p[idx] > 0]
-        return self.ring_x[idx], self.ring_y[idx], self.ring_t[idx]
-
-    def _ring_times(self, tail: int, head: int) -> np.ndarray:
-        cap = self.ring_t.size
-        a, b = tail % cap, head % cap
-        if head - tail == 0:
-            return self.ring_t[:0]
-        if a < b:
-            return self.ring_t[a:b]
-        return np.concatenate([self.ring_t[a:], self.ring_t[:b]])
-
     def _clear_free(self) -> None:
-        k.expire_free(np.iinfo(np.int64).max, self.ctr, self.grid, self.ring_cell,
-                      self.ring_dx, self.ring_dy, self.ring_t)  # fmt: skip
-
-    # -- the ring of free events ----------------------------------------------------------
-    def _alloc_ring(self, cap: int) -> None:
-        self.ring_cell = np.zeros(cap, np.int64)
-        self.ring_dx = np.zeros(cap, np.float32)
-        self.ring_dy = np.zeros(cap, np.float32)
-        self.ring_x = np.zeros(cap, np.int16)
-        self.ring_y = np.zeros(cap, np.int16)
-        self.ring_p = np.zeros(cap, np.int8)
-        self.ring_t = np.zeros(cap, np.int64)
-
-    def _ring(self) -> tuple:
-        return (self.ring_cell, self.ring_dx, self.ring_dy, self.ring_x, self.ring_y,
-                self.ring_p, self.ring_t)  # fmt: skip
-
-    def _ensure_ring(self, n_new: int) -> None:
-        tail, head = int(self.ctr[k.FREE_TAIL]), int(self.ctr[k.FREE_HEAD])
-        cap = self.ring_t.size
-        if head - tail + n_new <= cap:
-            return
-        order = np.arange(tail, head) % cap
-        old = [a[order] for a in self._ring()]
-        self._alloc_ring(_pow2(head - tail + n_new))
-        for a, v in zip(self._ring(), old, strict=True):
-            a[: v.size] = v
-        self.ctr[k.FREE_TAIL], self.ctr[k.FREE_HEAD] = 0, head - tail
-
-
-def _pow2(n: int) -> int:
-    return 1 << max(int(n - 1).bit_length(), 4)
+        self.free.expire(self.ctr, self.grid, np.iinfo(np.int64).max)
 
 
 def _cov4(kf: np.ndarray) -> np.ndarray:

@@ -1,0 +1,94 @@
+"""The event tracker's two rings of recent events (``event_core.py``): the free events,
+kept in time order so that they can leave the motion-compensated grid again, and the
+newest ON events, kept to match an attitude step on. Their head and tail counters live in
+the tracker's counter array, which the compiled loop (``event_kernels.py``) advances."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ultrafine.blocks.perception import event_kernels as k
+
+ON_RING = 1 << 14  # the newest ON events kept (a power of two: the loop wraps by mask)
+
+
+def pow2(n: int) -> int:
+    """The smallest power of two at least ``n`` (and at least 16)."""
+    return 1 << max(int(n - 1).bit_length(), 4)
+
+
+class FreeRing:
+    """Free events (their grid cell and offsets in it, pixel, polarity, time) in time
+    order, between the counters FREE_TAIL and FREE_HEAD; grows as needed."""
+
+    def __init__(self, cap: int = 1 << 16) -> None:
+        self._alloc(cap)
+
+    def _alloc(self, cap: int) -> None:
+        self.cell = np.zeros(cap, np.int64)
+        self.dx = np.zeros(cap, np.float32)
+        self.dy = np.zeros(cap, np.float32)
+        self.x = np.zeros(cap, np.int16)
+        self.y = np.zeros(cap, np.int16)
+        self.p = np.zeros(cap, np.int8)
+        self.t = np.zeros(cap, np.int64)
+
+    def arrays(self) -> tuple:
+        """The arrays in the order the compiled loop takes them."""
+        return self.cell, self.dx, self.dy, self.x, self.y, self.p, self.t
+
+    def ensure(self, ctr: np.ndarray, n_new: int) -> None:
+        """Room for ``n_new`` more events (a copy, in order, into a bigger ring if not)."""
+        tail, head = int(ctr[k.FREE_TAIL]), int(ctr[k.FREE_HEAD])
+        cap = self.t.size
+        if head - tail + n_new <= cap:
+            return
+        order = np.arange(tail, head) % cap
+        old = [a[order] for a in self.arrays()]
+        self._alloc(pow2(head - tail + n_new))
+        for a, v in zip(self.arrays(), old, strict=True):
+            a[: v.size] = v
+        ctr[k.FREE_TAIL], ctr[k.FREE_HEAD] = 0, head - tail
+
+    def expire(self, ctr: np.ndarray, grid: np.ndarray, before_us: int) -> None:
+        """Events older than ``before_us`` leave the grid (all of them: the largest int)."""
+        k.expire_free(before_us, ctr, grid, self.cell, self.dx, self.dy, self.t)
+
+    def since(self, ctr: np.ndarray, since_us: int, on_only: bool):
+        """(x, y, t) of the free events since ``since_us``; ``on_only``: ON events, where
+        the stars are now (after a step, the pixels they left fire OFF events for tens
+        of ms)."""
+        tail, head = int(ctr[k.FREE_TAIL]), int(ctr[k.FREE_HEAD])
+        first = tail + int(np.searchsorted(self._times(tail, head), since_us))
+        idx = np.arange(first, head) % self.t.size
+        if on_only:
+            idx = idx[self.p[idx] > 0]
+        return self.x[idx], self.y[idx], self.t[idx]
+
+    def _times(self, tail: int, head: int) -> np.ndarray:
+        cap = self.t.size
+        a, b = tail % cap, head % cap
+        if head - tail == 0:
+            return self.t[:0]
+        if a < b:
+            return self.t[a:b]
+        return np.concatenate([self.t[a:], self.t[:b]])
+
+
+class OnRing:
+    """The newest ON_RING ON events, assigned to a star or not (the loop overwrites the
+    oldest), below the counter ON_HEAD."""
+
+    def __init__(self) -> None:
+        self.x = np.zeros(ON_RING, np.int16)
+        self.y = np.zeros(ON_RING, np.int16)
+        self.t = np.full(ON_RING, -1, np.int64)
+
+    def since(self, ctr: np.ndarray, since_us: int):
+        """(x, y, t) of the ON events since ``since_us`` (the newest ON_RING at most): a
+        step's vote then weighs where the stars were against where they are now."""
+        head = int(ctr[k.ON_HEAD])
+        n = min(head, ON_RING)
+        idx = np.arange(head - n, head) & (ON_RING - 1)
+        idx = idx[int(np.searchsorted(self.t[idx], since_us)) :]
+        return self.x[idx], self.y[idx], self.t[idx]
