@@ -3,8 +3,8 @@
 The latency of one window is the wall-clock time from the moment the batcher has the
 window's last event (the packet that completes the window is delivered to it) to the moment
 the PID publishes the StageCommand computed from that window, through the real blocks of
-graphs/sim-closed-loop.yaml: batcher -> hot_pixels -> median -> detector -> tracker ->
-kalman -> pid, in one process. Target: p99 <= 1 ms at every loop rate.
+graphs/sim-closed-loop.yaml: batcher -> tracker (perception v2, EventStarTracker) -> pid,
+in one process. Target: p99 <= 1 ms at every loop rate.
 
 1. Harness measurement (the timed one). The graph is loaded with each loop rate (``10hz``:
    100 ms windows, one per loop period, as in the paper; ``100hz`` and ``500hz``: sliding
@@ -13,17 +13,18 @@ kalman -> pid, in one process. Target: p99 <= 1 ms at every loop rate.
    0.7 um 5 Hz dither) and its blocks, with the graph's
    parameters and seed, are each put in a :class:`~ultrafine.runtime.harness.BlockHarness`
    and wired by hand, the output of one fed into the next, the loop closed as in the graph
-   (pointing -> camera; pid -> stage; stage state -> camera, kalman, pid). The simulated
+   (pointing -> camera; pid -> stage; stage state -> camera, tracker, pid). The simulated
    sky (pointing, camera) and the stage run outside the timed part; the timed part starts
    with ``time.perf_counter_ns`` just before ``batcher.feed`` of the completing packet and
    ends in a sink on the PID's ``command`` output, when the command is published. Between
    the two, a mark after each block's call gives its stage (the stages add up to the
    latency exactly; the harness's dispatch, a few hundred ns, is in them). The loop is closed
-   so that the PID and the Kalman filter see the stage states they see in the graph (their
-   stage histories are searched on each estimate) and the tracker sees a stabilised image.
+   so that the PID and the tracker see the stage states they see in the graph (the tracker
+   takes the stage's shift out of the events, the PID aims from the stage's position) and
+   the tracker sees a stabilised image.
    Windows without a command (the tracker acquiring, an invalid estimate) have no latency.
 2. Engine cross-check. The same graph runs in the real engine (virtual clock, one process)
-   for each rate; run.json's per-block handler time medians and p99s of the seven blocks
+   for each rate; run.json's per-block handler time medians and p99s of the three blocks
    are summed along the chain. They are handler times only (the engine's own delivery
    between blocks is not in them), over every window (those without a command too), and a
    sum of p99s is not the p99 of the sum (the two are equal only when every block is slow
@@ -53,12 +54,8 @@ GRAPH = Path(__file__).resolve().parent.parent / "graphs" / "sim-closed-loop.yam
 TARGET_P99_MS = 1.0
 # the timed chain: block, the input it is fed on, the output the next block gets
 CHAIN = (
-    ("batcher", "packets", "frame"),
-    ("hot_pixels", "frame", "out"),
-    ("median", "frame", "out"),
-    ("detector", "frame", "stars"),
-    ("tracker", "stars", "estimate"),
-    ("kalman", "measurement", "state"),
+    ("batcher", "packets", "events"),
+    ("tracker", "events", "state"),
     ("pid", "estimate", "command"),
 )
 STAGES = tuple(name for name, _, _ in CHAIN)
@@ -167,7 +164,7 @@ class Loop:
         for t in range(0, until_us + 1, period):
             stage.run_timers(until_us=t)  # the stage's states up to now, to their readers
             for st in states:
-                for n, port in (("camera", "stage"), ("kalman", "stage"), ("pid", "stage")):
+                for n, port in (("camera", "stage"), ("tracker", "stage"), ("pid", "stage")):
                     h = self.h[n]
                     h.feed(port, st, at_us=max(h.now_us, st.t_us))
             states.clear()
@@ -190,7 +187,7 @@ class Loop:
     def window(self, pkt, t: int) -> None:
         """One packet through the chain: a latency (and its stages) per command it gives."""
         clock, h = time.perf_counter_ns, self.h
-        frames = h["batcher"].outputs["frame"]
+        frames = h["batcher"].outputs["events"]
         t0 = clock()
         h["batcher"].feed("packets", pkt, t)
         start = clock()
@@ -203,8 +200,8 @@ class Loop:
                 marks.append(clock())
                 msg = got[-1]
                 got.clear()
-                if name == "detector":
-                    self.stars_per_window.append(len(msg))
+                if name == "tracker":
+                    self.stars_per_window.append(msg.inliers)
             before = len(self._published)
             h["pid"].feed("estimate", msg, t)
             if len(self._published) > before:
@@ -212,7 +209,7 @@ class Loop:
                 self.latency.append(marks[-1] - t0)
                 self.stages.append(list(np.diff(marks)))
             self.windows += 1
-            self.events_per_window.append(int(frame.count.sum()))
+            self.events_per_window.append(len(frame.events))
             start = clock()
         frames.clear()
 

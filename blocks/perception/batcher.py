@@ -10,6 +10,11 @@ from ultrafine.blocks.perception.frames import frame_of
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
 
+try:  # numba is a core dependency; the numpy path below keeps a broken install batching
+    from ultrafine.blocks.perception.batch_kernels import packet_drops
+except ImportError:  # pragma: no cover - exercised by test_registry_optional's subprocess
+    packet_drops = None
+
 
 class Batcher(Block):
     """Windows [k dT, (k+1) dT) of events, emitted as soon as a packet shows the window is
@@ -61,7 +66,7 @@ class Batcher(Block):
     def take(self, pkt: EventPacket) -> None:
         self._size = (pkt.width, pkt.height)
         ev = pkt.events if pkt.events is not None else np.zeros(0, EVENT_DTYPE)
-        if ev.size:
+        if ev.size and not self._add_in_order(ev):
             late = ev["t"] < self._win_start
             if late.any():
                 self.late += int(late.sum())
@@ -72,6 +77,25 @@ class Batcher(Block):
         else:
             while pkt.t_end_us >= self._next_end:
                 self._emit_window(pkt.t_us)
+
+    def _add_in_order(self, ev: np.ndarray) -> bool:
+        """The common case in one compiled pass: a packet in time order, after the buffered
+        events. False (nothing done) when it is not, or without numba: then ``_add``."""
+        if packet_drops is None:
+            return False
+        drop = np.empty(ev.size, dtype=np.bool_)
+        late, dup, in_order = packet_drops(ev["t"], ev["x"], ev["y"], ev["p"],
+                                           self._win_start, drop)  # fmt: skip
+        if not in_order:
+            return False
+        if late or dup:
+            ev = ev[~drop]
+        if ev.size and self._hi > self._lo and ev["t"][0] < self._store["t"][self._hi - 1]:
+            return False  # starts before the buffered events: merged and sorted by _add
+        self.late += late
+        self.duplicates += dup
+        self._append(ev)
+        return True
 
     def _add(self, ev: np.ndarray) -> None:
         """Keep the buffer sorted by time and free of duplicates, once per event (windows

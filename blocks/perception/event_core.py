@@ -47,7 +47,7 @@ class CoreSettings:
     q_px2_s3: float = 20.0
     q_max_px2_s3: float = 2.0e3
     memory_ms: float = 100.0
-    velocity_tau_ms: float = 500.0
+    velocity_tau_ms: float = 5000.0
     confirm_events: int = 20
     drop_ms: float = 1000.0
     min_stars: int = 3
@@ -126,11 +126,20 @@ class TrackerCore:
         self._next_drop_us = 0
         self.jumps = self.biased_ticks = 0
         self.steps = StepWatch(s.search_px, s.min_stars, s.memory_ms)
+        self.stage_px = np.zeros(2)  # the stage's image shift now (closed loop)
+        # the stage moved within the sensor's lag: its own move, seen late by some pixels,
+        # would look like a step; none is looked for then
+        self.stage_moved = False
+        self._zeros = np.zeros(0)
 
     # -- the tick -----------------------------------------------------------------------
-    def tick(self, x, y, p, t, t_end_us: int) -> TickResult:
-        """Consume the events (x, y, polarity, t: time order) that arrived up to ``t_end_us``."""
+    def tick(self, x, y, p, t, t_end_us: int, shx=None, shy=None) -> TickResult:
+        """Consume the events (x, y, polarity, t: time order) that arrived up to ``t_end_us``;
+        ``shx``, ``shy``: the stage's image shift (px) at each event's time, if it moves
+        (``stage_px`` is then its shift at ``t_end_us``: where the map is on the sensor)."""
         s, n = self.s, len(t)
+        if shx is None:
+            shx = shy = self._no_shift(n)
         span = max(t_end_us - self.last_t, 1)
         # a flash lights the whole sensor at once: its events are counted, not used
         flash = self.ticks > 10 and n > 20 * self.event_rate * span + 200
@@ -151,7 +160,7 @@ class TrackerCore:
         spawn_min = max(12.0, background + 6.0 * math.sqrt(background))
         if n:
             k.process_events(
-                x, y, p, t, s.width, s.height, not flash,
+                x, y, p, t, s.width, s.height, not flash, shx, shy,
                 self.hot, self.epoch_us,
                 self.hot_min, s.hot_ratio, self.kf, self.ctr,
                 self.star_cell, self.star_m, self.star_state, self.star_sum, self.star_n,
@@ -234,7 +243,7 @@ class TrackerCore:
         sep2 = (2 * s.gate_px + k.CELL_PX) ** 2
         born = k.choose_births(self.cand, nc, self.grid, self.mask_x, self.mask_y, self.grid_w,
                                self.star_m,
-                               self.star_state, self.kf[k.TX], self.kf[k.TY], s.width, s.height,
+                               self.star_state, *self._on_sensor(), s.width, s.height,
                                s.edge_margin_px, sep2, background, out)  # fmt: skip
         for j, (mx, my) in zip(np.flatnonzero(self.star_state == 0), out[:born], strict=False):
             self.star_state[j], self.star_m[j] = 1, (mx, my)
@@ -334,7 +343,7 @@ class TrackerCore:
             return
         self._next_drop_us = t_us + DROP_US
         used = np.flatnonzero(self.star_state > 0)
-        on = self.star_m[used] + self.kf[[k.TX, k.TY]]
+        on = self.star_m[used] + self._on_sensor()
         g = s.gate_px
         off = (on[:, 0] < -g) | (on[:, 0] > s.width - 1 + g) | (on[:, 1] < -g)
         off |= on[:, 1] > s.height - 1 + g
@@ -362,7 +371,16 @@ class TrackerCore:
         """The map stars where they are on the sensor now, and which saw events this tick."""
         used = np.flatnonzero(self.star_state > 0)
         seen = np.flatnonzero(self.star_tick[used] > 0)
-        return self.star_m[used] + self.kf[[k.TX, k.TY]], seen
+        return self.star_m[used] + self._on_sensor(), seen
+
+    def _on_sensor(self) -> np.ndarray:
+        """The translation from map to sensor now: the field's, plus the stage's shift."""
+        return self.kf[[k.TX, k.TY]] + self.stage_px
+
+    def _no_shift(self, n: int) -> np.ndarray:
+        if self._zeros.size < n:
+            self._zeros = np.zeros(pow2(n))
+        return self._zeros[:n]
 
     def _cells_on_sensor(self) -> float:
         return self.s.width * self.s.height / k.CELL_PX**2
@@ -383,7 +401,7 @@ class TrackerCore:
         open; for GHOST_US the old place's events are ignored."""
         tracking = self.origin_t_us is not None and bool(confirmed.any())
         back_us = self.steps.look(self.ticks, int(self.ctr[k.N_FREE]), assigned, tracking)
-        if back_us is None:
+        if back_us is None or self.stage_moved:
             return False
         if back_us == 0:
             x, y, _ = self.ons.since(self.ctr, t_us - 10_000)

@@ -49,6 +49,7 @@ def _recent(word, e):
 @njit(cache=True, nogil=True)
 def process_events(
     xs, ys, ps, ts, width, height, update,  # events (time order) and the sensor
+    shx, shy,  # the stage's image shift (px) at each event's time (zeros in open loop)
     hot, epoch_us, hot_min, hot_ratio,  # hot pixels (a word each)
     kf, ctr,  # the translation filter and the counters
     star_cell, star_m, star_state, star_sum, star_n, star_last, star_tick, star_t0,  # the map
@@ -57,7 +58,9 @@ def process_events(
     cand, spawn_min,  # cells where a star may be born
     on_x, on_y, on_t,  # the newest ON events, all of them (a ring that overwrites)
 ):  # fmt: skip
-    """Process the events (in time order); ``update`` False (a flash) only counts them."""
+    """Process the events (in time order); ``update`` False (a flash) only counts them.
+    The filter's translation is the field's own: an event's position less the stage's
+    shift, ``(x - shx, y - shy)``, is where the field alone would have put it."""
     cap = ring_t.shape[0]
     for i in range(xs.shape[0]):
         x, y, t = np.int64(xs[i]), np.int64(ys[i]), np.int64(ts[i])
@@ -98,14 +101,15 @@ def process_events(
             continue
         if not update:
             continue
+        fx, fy = x - shx[i], y - shy[i]  # where the field alone put it
         if ps[i] > 0:  # where the stars are now: what a step is matched on
             j = ctr[ON_HEAD] & (on_t.shape[0] - 1)
-            on_x[j], on_y[j], on_t[j] = x, y, t
+            on_x[j], on_y[j], on_t[j] = round(fx), round(fy), t
             ctr[ON_HEAD] += 1
         # the translation at this event's time (constant velocity; the 2 x 2 covariance is
         # the same for both axes: same model, same measurement noise)
         predict(kf, t)
-        qx, qy = x - kf[TX], y - kf[TY]  # map coordinates
+        qx, qy = fx - kf[TX], fy - kf[TY]  # map coordinates
         cx, cy = math.floor(qx / CELL_PX), math.floor(qy / CELL_PX)
         cell = (cx & grid_mask_x) + (cy & grid_mask_y) * grid_w
         s = star_cell[cell]
@@ -118,12 +122,12 @@ def process_events(
                     if t < kf[G_UNTIL]:
                         # after a step the pixels a star left fire for a while yet: an
                         # event nearer where it was than where it is now is not used
-                        ex = x - star_m[s, 0] - kf[GX]
-                        ey = y - star_m[s, 1] - kf[GY]
+                        ex = fx - star_m[s, 0] - kf[GX]
+                        ey = fy - star_m[s, 1] - kf[GY]
                         if ex * ex + ey * ey < dx * dx + dy * dy:
                             continue
                     ctr[N_ASSIGNED] += 1
-                    sx, sy = star_m[s, 0] + kf[TX], star_m[s, 1] + kf[TY]
+                    sx, sy = star_m[s, 0] + kf[TX] + shx[i], star_m[s, 1] + kf[TY] + shy[i]
                     m = kf[MARGIN]
                     if m <= sx <= width - 1 - m and m <= sy <= height - 1 - m:
                         star_sum[s, 0] += dx  # the star's innovations: its map error
@@ -150,7 +154,7 @@ def process_events(
         head = ctr[FREE_HEAD]
         j = head % cap
         ring_cell[j], ring_dx[j], ring_dy[j] = cell, ox, oy
-        ring_x[j], ring_y[j], ring_p[j], ring_t[j] = x, y, ps[i], t
+        ring_x[j], ring_y[j], ring_p[j], ring_t[j] = round(fx), round(fy), ps[i], t
         ctr[FREE_HEAD] = head + 1
         if grid[cell, 0] * 9 >= spawn_min and ctr[N_CAND] < cand.shape[0]:
             total = 0.0

@@ -6,11 +6,16 @@ import numpy as np
 
 from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.blocks.messages.perception import EventBatch, FilterState, TrackerMap
+from ultrafine.blocks.messages.stage import StageState
 from ultrafine.blocks.perception import event_kernels as kernels
 from ultrafine.blocks.perception.event_core import CoreSettings, TrackerCore
+from ultrafine.blocks.perception.event_stage import StageShift
 from ultrafine.blocks.perception.tracker_view import tracker_map
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param
+
+# a stage that moved less than this within the sensor's lag cannot fake a step
+STAGE_STILL_PX = 1.0
 
 
 class EventStarTracker(Block):
@@ -25,6 +30,9 @@ class EventStarTracker(Block):
     """
 
     events = Input(EventBatch, doc="event windows (tiling or sliding) in time order")
+    stage = Input(StageState, doc="the stage's reported position (closed loop): its image shift "
+                  "is taken out of each event, so the filter follows the field's own motion "
+                  "and the estimate is the image's", required=False, keep=512)  # fmt: skip
     state = Output(FilterState, doc="translation (px), velocity (px/s) and covariance")
     map_view = Output(TrackerMap, doc="map stars on the sensor and which saw events (when wired)")
     gate_px = Param(5.0, doc="how far from its star an event is taken as the star's", unit="px",
@@ -33,7 +41,7 @@ class EventStarTracker(Block):
                      unit="px^2/s^3", gt=0)  # fmt: skip
     q_max_px2_s3 = Param(2.0e3, doc="most process noise, while the events show the field "
                          "outrunning the model", unit="px^2/s^3", gt=0)  # fmt: skip
-    velocity_tau_ms = Param(500.0, doc="a velocity the events stop confirming decays with this "
+    velocity_tau_ms = Param(5000.0, doc="a velocity the events stop confirming decays with this "
                             "time constant (no drift in a hold)", unit="ms", gt=0)  # fmt: skip
     memory_ms = Param(100.0, doc="how long events of no star are kept to find new stars",
                       unit="ms", gt=1, max=5000)  # fmt: skip
@@ -51,6 +59,7 @@ class EventStarTracker(Block):
                     "once-a-tick work: origin, new stars, steps)", unit="ms", gt=0.1, max=1000)
     latency_ms = Param(0.0, doc="how far event centroids lag the star (a ground calibration): "
                        "estimates are stamped this much earlier", unit="ms", min=0)  # fmt: skip
+    pitch_um = Param(4.86, doc="pixel pitch, to turn stage um into image px", unit="um", gt=0)
     origin_after_s = Param(0.0, doc="take the map origin only after this graph time", unit="s",
                            min=0)  # fmt: skip
 
@@ -59,6 +68,7 @@ class EventStarTracker(Block):
         self._done_us = -1  # events before this were processed by an earlier tick
         self.jumps = 0
         self.warned = False  # events off the sensor were named
+        self.shift = StageShift(self.pitch_um)
 
     def _setup(self, b: EventBatch) -> None:
         names = CoreSettings.__dataclass_fields__.keys() - {"width", "height"}
@@ -89,9 +99,19 @@ class EventStarTracker(Block):
         tick_us = int(self.tick_ms * 1000)
         ends = list(range(since_us + tick_us, b.t_end_us, tick_us)) + [b.t_end_us]
         cuts = np.searchsorted(t, ends[:-1]).tolist() + [t.size]
+        self.shift.take(self.stage.history)
+        lag_us = int(round(self.latency_ms * 1000))
+        # an event's light fell latency_ms before its time: the stage's shift then
+        shx, shy = self.shift.shift_px(t - lag_us) if self.shift.known else (None, None)
         lo, jumped = 0, False
         for end, hi in zip(ends, cuts, strict=True):
-            r = core.tick(x[lo:hi], y[lo:hi], p[lo:hi], t[lo:hi], end)
+            if shx is None:
+                r = core.tick(x[lo:hi], y[lo:hi], p[lo:hi], t[lo:hi], end)
+            else:
+                core.stage_px = self.shift.at(end - lag_us)
+                recent = self.shift.at(end) - self.shift.at(end - lag_us - tick_us)
+                core.stage_moved = bool(np.abs(recent).max() > STAGE_STILL_PX)
+                r = core.tick(x[lo:hi], y[lo:hi], p[lo:hi], t[lo:hi], end, shx[lo:hi], shy[lo:hi])
             jumped |= r.jumped
             self.jumps += r.jumped
             lo = hi
@@ -101,15 +121,14 @@ class EventStarTracker(Block):
             state = "acquiring"
         else:
             state = "tracking" if r.valid else "lost"
-        lag_us = int(round(self.latency_ms * 1000))
         stamp = r.t_us - lag_us
         origin = core.origin_t_us - lag_us if core.origin_t_us is not None else 0
         self.state.publish(
             FilterState(
                 t_us=stamp,
                 valid=r.valid,
-                x_px=float(r.x_px),
-                y_px=float(r.y_px),
+                x_px=float(r.x_px + core.stage_px[0]),  # the image's: the field's + the stage's
+                y_px=float(r.y_px + core.stage_px[1]),
                 cov_px2=r.cov[:2, :2].copy(),
                 state=state,
                 origin_t_us=origin,

@@ -8,6 +8,7 @@ import pytest
 
 from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.blocks.messages.perception import EventBatch
+from ultrafine.blocks.messages.stage import StageState
 from ultrafine.blocks.perception.event_star_tracker import EventStarTracker
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.tools.synthetic_events import random_sky as sky
@@ -216,3 +217,46 @@ def test_a_long_window_is_worked_through_as_short_ticks():
     assert [(s.x_px, s.y_px, s.valid) for s in long] == [
         (s.x_px, s.y_px, s.valid) for s in short[9::10]
     ]
+
+
+def test_the_stage_motion_is_taken_out_of_the_events():
+    """A closed loop: the stage jumps 4 px every 100 ms under a drifting field. Fed the
+    stage's reports, the tracker follows the field's own drift (no steps found, its velocity)
+    and reports the image where it is; without them every stage move looks like a step."""
+    rng = np.random.default_rng(11)
+    stars = sky(rng, 12)
+    pitch_um = 4.86
+
+    def stage_um(t):  # a square wave of 20 um in x, 10 um in y, 10 Hz, between windows' ends
+        on = ((np.asarray(t, dtype=float) + 5000) // 50_000) % 2
+        return np.column_stack([20.0 * on, -10.0 * on])
+
+    def field(t):  # the sky's own drift: 30 px/s in x
+        t = np.asarray(t, dtype=float) / 1e6
+        return np.column_stack([30 * t, 0 * t])
+
+    def image(t):  # a stage move of +d um moves the image by -d / pitch px
+        return field(t) - stage_um(t) / pitch_um
+
+    results = {}
+    for wired in (True, False):
+        rng = np.random.default_rng(12)
+        h = BlockHarness(EventStarTracker, {}, outputs=("state",))
+        for i in range(120):
+            t0, t1 = i * TICK_US, (i + 1) * TICK_US
+            if wired:
+                for t in range(t0, t1, 1000):  # the stage reports at 1 kHz
+                    x, y = stage_um(t)[0]
+                    h.feed("stage", StageState(t_us=t, x_um=float(x), y_um=float(y)))
+            ev = events_of(rng, stars, image, t0, t1)
+            h.feed("events", EventBatch(t_us=t1, t_start_us=t0, t_end_us=t1, width=1280,
+                                        height=720, events=ev))  # fmt: skip
+        h.block.stop()
+        results[wired] = h.outputs["state"], h.metrics
+    states, m = results[True]
+    err, n = errors(states, image)
+    assert m["block_jumps"] == 0 and n >= 80
+    assert np.sqrt((err**2).sum(axis=1).mean()) < 0.3
+    assert states[-1].vx_px_s == pytest.approx(30, abs=5)
+    _, m_blind = results[False]
+    assert m_blind["block_jumps"] >= 5
