@@ -1,7 +1,7 @@
-# The paper's closed loop on the simulated sky: the event star tracker's estimate (its
-# Kalman filter updated by every event) drives a PID whose absolute targets move the piezo
-# stage under the sensor; the simulator sees the stage move (sample-and-hold edge). Scored
-# by the true residual motion of the image (ground truth) and by what the sensor measured.
+# The paper's closed loop on the simulated sky: the tracker's estimate, smoothed by the
+# Kalman filter, drives a PID whose absolute targets move the piezo stage under the
+# sensor; the simulator sees the stage move (sample-and-hold edge). Scored by the true
+# residual motion of the image (ground truth) and by what the event sensor measured.
 name: sim-closed-loop
 clock: virtual
 seed: "${seed}"
@@ -15,27 +15,30 @@ vars:
   dec_deg: {default: 30.0, doc: "boresight declination (deg)"}
   stage: {default: stepper, choices: [stepper, flexure], doc: "stage model"}
   loop_hz: {default: 10.0, min: 1, max: 2000, doc: "control loop rate (the paper: 10 Hz)"}
-  window_ms: {default: 0.0, min: 0, doc: "the batcher's window (0: one loop period; longer: sliding windows, whose events the tracker takes once)"}
+  window_ms: {default: 0.0, min: 0, doc: "events per estimate: the last window_ms (0: one loop period; longer: a sliding window, for fast loops)"}
   dither_um: {default: 0.0, min: 0, doc: "radius of a circular stage dither that keeps a stabilised field visible (0: off)"}
   dither_hz: {default: 25.0, min: 0.1, doc: "dither frequency: a whole number of turns per window_ms"}
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
   - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}
-  # perception v2: the field's translation from each event (docs/perception.md); the
-  # stage's reported position is taken out of the events, so the filter follows the sky
-  - {name: tracker, type: EventStarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
-  # kp 0.7 and half the velocity fed forward: the stage's moves are seen through the
-  # sensor's lag (tens of ms); with full corrections (kp 1, all the velocity) loops of
-  # 10-50 Hz on the flexure stage ring (docs/control.md)
-  - {name: pid, type: PointingPid, params: {kp: 0.7, velocity_feedforward: 0.5, lead_ms: 0.0, dither_um: "${dither_um}", dither_hz: "${dither_hz}"}}
+  - {name: hot_pixels, type: HotPixelFilter}
+  - {name: median, type: MedianFilter}
+  - {name: detector, type: StarDetector}
+  - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
+  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}"}}
   - {name: stage, type: SimulatedStage, params: {model: "${stage}"}}
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: batcher.packets}
-  - {from: batcher.events, to: tracker.events}
-  - {from: tracker.state, to: [pid.estimate, evaluation.estimate]}
+  - {from: batcher.frame, to: hot_pixels.frame}
+  - {from: hot_pixels.out, to: median.frame}
+  - {from: median.out, to: detector.frame}
+  - {from: detector.stars, to: tracker.stars}
+  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
   - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
-  - {from: stage.state, to: [camera.stage, tracker.stage, pid.stage, evaluation.stage], hold: true}
+  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}
   - {from: camera.truth, to: evaluation.truth}

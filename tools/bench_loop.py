@@ -3,7 +3,7 @@
 The latency of one window is the wall-clock time from the moment the batcher has the
 window's last event (the packet that completes the window is delivered to it) to the moment
 the PID publishes the StageCommand computed from that window, through the real blocks of
-graphs/sim-closed-loop.yaml: batcher -> tracker (perception v2, EventStarTracker) -> pid,
+graphs/sim-closed-loop-v2.yaml: batcher -> tracker (perception v2, EventStarTracker) -> pid,
 in one process. Target: p99 <= 1 ms at every loop rate.
 
 1. Harness measurement (the timed one). The graph is loaded with each loop rate (``10hz``:
@@ -50,7 +50,7 @@ from ultrafine.runtime.loader import GraphError, load_graph
 from ultrafine.runtime.runner import run_graph
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
-GRAPH = Path(__file__).resolve().parent.parent / "graphs" / "sim-closed-loop.yaml"
+GRAPH = Path(__file__).resolve().parent.parent / "graphs" / "sim-closed-loop-v2.yaml"
 TARGET_P99_MS = 1.0
 # the timed chain: block, the input it is fed on, the output the next block gets
 CHAIN = (
@@ -112,7 +112,7 @@ verdict = verdict_for(TARGETS)
 
 
 def load(rate: Rate, duration_s: float) -> Graph:
-    """graphs/sim-closed-loop.yaml at ``rate``; checks that the chain is the graph's."""
+    """graphs/sim-closed-loop-v2.yaml at ``rate``; checks that the chain is the graph's."""
     graph = load_graph(
         GRAPH,
         {"loop_hz": rate.loop_hz, "window_ms": rate.window_ms, **dict(rate.extra)},

@@ -7,16 +7,19 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
 
 
-def test_closed_loop_holds_the_image_and_reports(repo, tmp_path):
+@pytest.mark.parametrize("graph", ["sim-closed-loop.yaml", "sim-closed-loop-v2.yaml"])
+def test_closed_loop_holds_the_image_and_reports(repo, tmp_path, graph):
     out = tmp_path / "run"
     result = subprocess.run(
         CLI
         + [
             "run",
-            str(repo / "graphs/sim-closed-loop.yaml"),
+            str(repo / "graphs" / graph),
             "--set",
             "duration_s=6",
             "--out",
