@@ -10,7 +10,7 @@ from pathlib import Path
 from ultrafine.runtime.registry import UnknownBlockType
 
 # numba is a core dependency; a broken install without it loses perception v2 and the
-# compiled EVT3 decoder, not the graphs that use neither
+# compiled EVT3 decoder, not the graphs that use neither (the Batcher falls back to numpy)
 WITHOUT_NUMBA = """
 import sys
 sys.modules["numba"] = None  # import numba now fails as if it were not installed
@@ -23,7 +23,8 @@ assert set(SKIPPED.values()) == {missing}, SKIPPED
 assert {"ultrafine.blocks.io.evt3_numba",
         "ultrafine.blocks.perception.event_star_tracker"} <= set(SKIPPED), SKIPPED
 v2 = "ultrafine.blocks.perception.event_"
-assert all(m == "ultrafine.blocks.io.evt3_numba" or m.startswith(v2) for m in SKIPPED), SKIPPED
+compiled = {"ultrafine.blocks.io.evt3_numba", "ultrafine.blocks.perception.batch_kernels"}
+assert all(m in compiled or m.startswith(v2) for m in SKIPPED), SKIPPED
 try:
     resolve("NoSuchBlock")
 except LookupError as exc:

@@ -80,3 +80,35 @@ def test_sliding_windows_overlap_and_count_each_duplicate_once():
     ]
     assert [len(w.events) for w in b] == [1, 2, 3, 4, 4]
     assert h.metrics["block_duplicate_events"] == 1
+
+
+def test_the_compiled_packet_check_agrees_with_numpy(monkeypatch):
+    """Packets with late events, duplicates (in order and out of it) and packets that start
+    before the buffered events: the compiled check and the numpy path give the same windows
+    and counts."""
+    import ultrafine.blocks.perception.batcher as batcher_module
+
+    rng = np.random.default_rng(5)
+    packets = []
+    for i in range(40):
+        t0, t1 = i * 5_000, (i + 1) * 5_000
+        n = int(rng.integers(0, 60))
+        t = np.sort(rng.integers(t0 - 6_000, t1, n))  # some late, some before the buffer
+        x, y = rng.integers(0, 4, n), rng.integers(0, 4, n)  # few pixels: duplicates
+        ev = events(list(x), list(y), list(t))
+        if i % 7 == 3 and n > 2:
+            ev = ev[::-1].copy()  # out of order within the packet
+        packets.append(packet(ev, t0, t1))
+
+    def windows(kernel):
+        monkeypatch.setattr(batcher_module, "packet_drops", kernel)
+        h = BlockHarness(Batcher, {"window_ms": 10.0, "window_hz": 200.0})
+        for p in packets:
+            h.feed("packets", p)
+        h.stop()
+        out = [(b.t_start_us, b.t_end_us, b.events.tobytes()) for b in h.outputs["events"]]
+        return out, h.metrics
+
+    compiled, numpy_path = windows(batcher_module.packet_drops), windows(None)
+    assert compiled == numpy_path
+    assert compiled[1]["block_late_events"] > 0 and compiled[1]["block_duplicate_events"] > 0
