@@ -96,6 +96,7 @@ def test_the_compiled_packet_check_agrees_with_numpy(monkeypatch):
         t = np.sort(rng.integers(t0 - 6_000, t1, n))  # some late, some before the buffer
         x, y = rng.integers(0, 4, n), rng.integers(0, 4, n)  # few pixels: duplicates
         ev = events(list(x), list(y), list(t))
+        ev = np.sort(np.concatenate([ev, ev[:3]]), order="t", kind="stable")  # exact repeats
         if i % 7 == 3 and n > 2:
             ev = ev[::-1].copy()  # out of order within the packet
         packets.append(packet(ev, t0, t1))
