@@ -22,32 +22,31 @@ class StageShift:
         self.pitch_um = pitch_um
         self.t = np.zeros(0, np.int64)
         self.xy_um = np.zeros((0, 2))
-        self._pending: list[tuple[int, float, float]] = []
 
     @property
     def known(self) -> bool:
         """Whether the stage has reported at all (open loop: never; the shift is zero)."""
-        return bool(self._pending) or self.t.size > 0
+        return self.t.size > 0
 
     def take(self, history) -> None:
         """The reports of an input's history (StageStates, oldest first) not taken yet."""
-        last = self._last_t()
+        last = int(self.t[-1]) if self.t.size else None
         new = []
         for st in reversed(history):
             if last is not None and st.t_us <= last:
                 break
             new.append((st.t_us, st.x_um, st.y_um))
-        self._pending.extend(reversed(new))
-
-    def _last_t(self) -> int | None:
-        if self._pending:
-            return self._pending[-1][0]
-        return int(self.t[-1]) if self.t.size else None
+        if not new:
+            return
+        new = np.array(new[::-1])
+        t = np.concatenate([self.t, new[:, 0].astype(np.int64)])
+        xy = np.concatenate([self.xy_um, new[:, 1:]])
+        keep = t >= t[-1] - int(KEEP_S * 1e6)
+        self.t, self.xy_um = t[keep], xy[keep]
 
     def shift_px(self, t_us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The image shift (px, x and y) at each time of ``t_us``: the last report at or
         before it (the first report before any)."""
-        self._absorb()
         if self.t.size == 0:
             z = np.zeros(t_us.size)
             return z, z
@@ -59,13 +58,3 @@ class StageShift:
         """The image shift (px, [x, y]) at one time."""
         sx, sy = self.shift_px(np.array([t_us], np.int64))
         return np.array([sx[0], sy[0]])
-
-    def _absorb(self) -> None:
-        if not self._pending:
-            return
-        new = np.array(self._pending)
-        self._pending.clear()
-        t = np.concatenate([self.t, new[:, 0].astype(np.int64)])
-        xy = np.concatenate([self.xy_um, new[:, 1:]])
-        keep = t >= t[-1] - int(KEEP_S * 1e6)
-        self.t, self.xy_um = t[keep], xy[keep]
