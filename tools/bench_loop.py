@@ -49,6 +49,7 @@ from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.loader import GraphError, load_graph
 from ultrafine.runtime.runner import run_graph
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
+from ultrafine.tools.benchkit import ns_percentile_ms as _ms
 
 GRAPH = Path(__file__).resolve().parent.parent / "graphs" / "sim-closed-loop-v2.yaml"
 TARGET_P99_MS = 1.0
@@ -131,17 +132,15 @@ class Loop:
 
     def __init__(self, graph: Graph) -> None:
         names = ("pointing", "camera", *STAGES, "stage")
+        # an output the graph leaves unwired stays unwired (a block may skip its work, as
+        # the batcher does for ``frame``)
+        wired = {(e.src, e.src_port) for e in graph.edges}
         self.h = {
-            n: BlockHarness(graph.blocks[n].cls, graph.blocks[n].params, name=n, seed=graph.seed)
+            n: BlockHarness(graph.blocks[n].cls, graph.blocks[n].params, name=n, seed=graph.seed,
+                            outputs=tuple(p for p in graph.blocks[n].cls.OUTPUTS
+                                          if (n, p) in wired))  # fmt: skip
             for n in names
         }
-        # an output the graph leaves unwired stays unwired (a block may skip its work, as
-        # the batcher does for ``events``); the harness had connected every output
-        wired = {(e.src, e.src_port) for e in graph.edges}
-        for n, h in self.h.items():
-            for port, bound in h.block._outputs.items():
-                if (n, port) not in wired:
-                    bound._sinks.clear()
         self._published: list[int] = []
         self.h["pid"].block._outputs["command"].connect(
             lambda _msg: self._published.append(time.perf_counter_ns())
@@ -212,10 +211,6 @@ class Loop:
             self.events_per_window.append(len(frame.events))
             start = clock()
         frames.clear()
-
-
-def _ms(ns: np.ndarray, q: float) -> float:
-    return float(np.percentile(ns, q)) / 1e6
 
 
 def harness_measure(rate: Rate, duration_s: float) -> tuple[dict[str, float], dict]:

@@ -39,6 +39,7 @@ from ultrafine.blocks.sim.event_camera import EventCameraSim
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
+from ultrafine.tools.benchkit import ns_percentile_ms as _ms
 from ultrafine.tools.perception_chain import ReplayChain
 from ultrafine.tools.reference_pipeline import ReferenceTracker
 
@@ -96,24 +97,15 @@ def simulate(duration_s: float, seed: int = SEED) -> list:
 class Pipeline:
     """The perception blocks, one harness each, wired by hand and timed per call."""
 
-    def __init__(
-        self,
-        seed: int = SEED,
-        window_ms: float = WINDOW_MS,
-        tracker_params: dict | None = None,
-        width: int = 1280,
-        height: int = 720,
-    ) -> None:
-        self.batcher = BlockHarness(Batcher, {"window_ms": window_ms}, name="batcher", seed=seed)
+    def __init__(self, seed: int = SEED) -> None:
+        self.batcher = BlockHarness(Batcher, {"window_ms": WINDOW_MS}, name="batcher", seed=seed)
         self.hot = BlockHarness(HotPixelFilter, name="hot_pixels", seed=seed)
         self.median = BlockHarness(MedianFilter, {"backend": "sparse"}, name="median", seed=seed)
         self.dense_median = BlockHarness(
             MedianFilter, {"backend": "opencv"}, name="dense", seed=seed
         )
         self.detector = BlockHarness(StarDetector, name="detector", seed=seed)
-        tracker = {**(TRACKER_PARAMS if tracker_params is None else tracker_params),
-                   "width_px": width, "height_px": height}  # fmt: skip
-        self.tracker = BlockHarness(StarTracker, tracker, name="tracker", seed=seed)
+        self.tracker = BlockHarness(StarTracker, TRACKER_PARAMS, name="tracker", seed=seed)
         self.kalman = BlockHarness(TranslationKalmanFilter, name="kalman", seed=seed)
         self.mismatches = 0  # batches where the sparse and the dense median filters differ
 
@@ -170,36 +162,31 @@ class Pipeline:
         return dt
 
 
+def per_call_ns(fn, items: list) -> np.ndarray:
+    """ns of each ``fn(item)``, in order."""
+    out = np.zeros(len(items))
+    for i, item in enumerate(items):
+        t0 = time.perf_counter_ns()
+        fn(item)
+        out[i] = time.perf_counter_ns() - t0
+    return out
+
+
 def reference_ns(frames: list[EventFrame]) -> np.ndarray:
     """The paper's method (tools/reference_pipeline.py) on the same batches: ns per batch,
     from the batch's event pixels to its filtered estimate."""
     ref = ReferenceTracker(frames[0].width, frames[0].height)
-    out = np.zeros(len(frames))
-    for i, f in enumerate(frames):
-        t0 = time.perf_counter_ns()
-        ref.window(f.x, f.y, f.t_us)
-        out[i] = time.perf_counter_ns() - t0
-    return out
+    return per_call_ns(lambda f: ref.window(f.x, f.y, f.t_us), frames)
 
 
 def v2_ns(packets: list) -> np.ndarray:
     """Perception v2 (batcher -> EventStarTracker) on the same packets: ns per packet."""
-    chain = ReplayChain(WINDOW_MS, TRACKER_PARAMS)
-    out = np.zeros(len(packets))
-    for i, pkt in enumerate(packets):
-        t0 = time.perf_counter_ns()
-        chain.window(pkt)
-        out[i] = time.perf_counter_ns() - t0
-    return out
+    return per_call_ns(ReplayChain(WINDOW_MS, TRACKER_PARAMS).window, packets)
 
 
 def _same_pixels(a: EventFrame, b: EventFrame) -> bool:
     key = lambda f: np.sort(f.y.astype(np.int64) * f.width + f.x)  # noqa: E731
     return len(a) == len(b) and np.array_equal(key(a), key(b))
-
-
-def _ms(ns: np.ndarray, q: float) -> float:
-    return float(np.percentile(ns, q)) / 1e6
 
 
 def measure(quick: bool) -> tuple[dict[str, float], dict]:

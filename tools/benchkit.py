@@ -9,10 +9,17 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ultrafine.runtime.results import host_info, versions
 
 #: name -> (label, unit, target or None, "max" (at most) or "min" (at least))
 Targets = dict[str, tuple[str, str, float | None, str]]
+
+
+def ns_percentile_ms(ns, q: float) -> float:
+    """The ``q``-th percentile of times in ns, in ms."""
+    return float(np.percentile(ns, q)) / 1e6
 
 
 def verdict_for(targets: Targets) -> Callable[[str, float], str]:
