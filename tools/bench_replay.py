@@ -109,12 +109,13 @@ def scores_of(m: dict, truth: tuple, window_ms: float) -> dict:
     scores = {k: score(m[k], truth, m["t_origin_us"]) for k in ("ours", "ref")}
     window_us = int(round(window_ms * 1000))
     scores["floor_rmse_px"] = floor_rmse(truth, m["t_origin_us"], window_us, len(m["ours"]))
+    scores["rmse_ratio"] = scores["ours"]["rmse_px"] / scores["ref"]["rmse_px"]
     return scores
 
 
-def report(path: str, window_ms: float, m: dict, scores: dict | None) -> str:
+def report(path: str, window_ms: float, m: dict, v: dict, scores: dict | None) -> str:
+    """The printed report of ``measure``'s ``m``, its ``timings`` ``v`` and ``scores``."""
     host, vers = host_info(), versions()
-    v = timings(m)
     lines = [
         f"machine: {host['cpu']}, {host['cpus']} cores ({host['platform']}); python "
         f"{vers['python']}, numpy {vers.get('numpy', '?')}, opencv "
@@ -136,7 +137,7 @@ def report(path: str, window_ms: float, m: dict, scores: dict | None) -> str:
             f"{'against the truth':<28}{'RMSE px':>10}{'tracked':>10}",
             f"{'ours':<28}{o['rmse_px']:>10.3f}{o['tracked_fraction']:>10.3f}",
             f"{'reference (paper method)':<28}{r['rmse_px']:>10.3f}{r['tracked_fraction']:>10.3f}",
-            f"RMSE ratio ours / reference: {o['rmse_px'] / r['rmse_px']:.3f} (target <= 0.5)",
+            f"RMSE ratio ours / reference: {scores['rmse_ratio']:.3f} (target <= 0.5)",
             f"a perfect one-point-per-window tracker: RMSE {scores['floor_rmse_px']:.3f} px "
             "(the truth's mean over each window, at its middle)",
         ]
@@ -167,8 +168,9 @@ def main(argv: list[str]) -> int:
         print(f"ultrafine: {exc}", file=sys.stderr)
         return 2
     scores = None if truth is None else scores_of(m, truth, args.window_ms)
-    print(report(args.file, args.window_ms, m, scores))
+    v = timings(m)
+    print(report(args.file, args.window_ms, m, v, scores))
     if args.json:
-        write_json(args.json, False, {}, timings(m), file=args.file, window_ms=args.window_ms,
+        write_json(args.json, False, {}, v, file=args.file, window_ms=args.window_ms,
                    scores=scores)  # fmt: skip
     return 0

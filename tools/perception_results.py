@@ -27,7 +27,8 @@ def row(name: str, folder: Path) -> dict:
     m = measure(str(folder / "events.raw"), WINDOW_MS)
     v = timings(m)
     s = scores_of(m, read_truth_csv(str(folder / "truth.csv")), WINDOW_MS)
-    return {"name": name, **v, "ours": s["ours"], "ref": s["ref"], "floor": s["floor_rmse_px"]}
+    return {"name": name, **v, "ours": s["ours"], "ref": s["ref"], "floor": s["floor_rmse_px"],
+            "rmse_ratio": s["rmse_ratio"]}
 
 
 def markdown(rows: list[dict], command: str) -> str:
@@ -60,7 +61,7 @@ def markdown(rows: list[dict], command: str) -> str:
             f"{r['reference_median_ms']:.3f} | {r['median_ratio']:.3f} | "
             f"{r['p99_over_reference_median']:.3f} | {o['rmse_px']:.3f} "
             f"({o['tracked_fraction']:.3f}) | {f['rmse_px']:.3f} ({f['tracked_fraction']:.3f}) "
-            f"| {o['rmse_px'] / f['rmse_px']:.2f} | {r['floor']:.3f} | {steps} |"
+            f"| {r['rmse_ratio']:.2f} | {r['floor']:.3f} | {steps} |"
         )
     lines += ["", "Worst recording of each family (the spread over seeds):", "",
               "| family | recordings | worst RMSE ratio | worst tracked | worst median ratio |"
@@ -71,7 +72,7 @@ def markdown(rows: list[dict], command: str) -> str:
     for fam, rs in families.items():
         lines.append(
             f"| {fam} | {len(rs)} | "
-            f"{max(r['ours']['rmse_px'] / r['ref']['rmse_px'] for r in rs):.2f} | "
+            f"{max(r['rmse_ratio'] for r in rs):.2f} | "
             f"{min(r['ours']['tracked_fraction'] for r in rs):.3f} | "
             f"{max(r['median_ratio'] for r in rs):.3f} | "
             f"{max(r['p99_over_reference_median'] for r in rs):.3f} |"

@@ -36,14 +36,11 @@ def score(estimates: list, truth: tuple, t_origin_us: int) -> dict:
     out["tracked_fraction"] = len(rows) / max(scored, 1)
     ends = step_ends_us(truth, t_origin_us)
     for after_ms in (50, 100):
-        worst = 0.0
-        for end in ends:
-            at = end + after_ms * 1000
-            newest = np.searchsorted(rows[:, 0], at, side="right") - 1
-            if newest < 0:
-                continue
-            e = rows[newest, 1:] - offset - _truth_at(truth, t_origin_us, np.array([at]))[0]
-            worst = max(worst, float(np.hypot(*e)))
+        at = np.asarray(ends) + after_ms * 1000
+        newest = np.searchsorted(rows[:, 0], at, side="right") - 1
+        seen = newest >= 0  # steps with an estimate by then
+        e = rows[newest[seen], 1:] - offset - _truth_at(truth, t_origin_us, at[seen])
+        worst = float(np.hypot(e[:, 0], e[:, 1]).max(initial=0.0))
         out[f"step_error_{after_ms}ms_px"] = worst if len(ends) else float("nan")
     out["steps"] = len(ends)
     return out
