@@ -1,8 +1,9 @@
 """``ultrafine bench replay FILE [--window-ms N] [--truth CSV]``: our perception against the
 paper's method, on any event file, window by window.
 
-The file is cut into windows of ``--window-ms`` (file time from its first event, as
-``graphs/replay-open-loop.yaml`` plays it). Each window goes through
+The file is played in packets of ``--window-ms`` by the replay graph's own source
+(``EventFileSource``, as ``graphs/replay-open-loop.yaml`` plays it: graph time from the
+first event's window). Each window goes through
 
 * ours: the replay graph's perception blocks with its defaults (batcher, then perception
   v2: EventStarTracker), each in a BlockHarness, wired by hand
@@ -25,9 +26,10 @@ import time
 import numpy as np
 
 from ultrafine.blocks.io.errors import EventFileError
-from ultrafine.blocks.io.reader import open_events
+from ultrafine.blocks.io.event_file_source import EventFileSource
 from ultrafine.blocks.io.truth_csv import read_truth_csv
-from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
+from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.params import ParamError
 from ultrafine.runtime.results import host_info, versions
 from ultrafine.tools.benchkit import write_json
 from ultrafine.tools.perception_chain import ReplayChain
@@ -35,56 +37,47 @@ from ultrafine.tools.reference_pipeline import ReferenceTracker
 from ultrafine.tools.replay_scores import SKIP_S, floor_rmse, score
 
 
-def windows(path: str, window_us: int):
-    """(t_start_us, events) per window of the file, from its first event's window."""
-    reader = open_events(path)
-    size = (reader.width or 1280, reader.height or 720)
-    pending, start = np.zeros(0, EVENT_DTYPE), None
-    try:
-        for chunk in reader:
-            if not len(chunk):
-                continue
-            pending = np.concatenate([pending, chunk])
-            start = start if start is not None else int(pending["t"][0]) // window_us * window_us
-            while len(pending) and int(pending["t"][-1]) >= start + window_us:
-                cut = int(np.searchsorted(pending["t"], start + window_us))
-                yield size, start, pending[:cut]
-                pending, start = pending[cut:], start + window_us
-    finally:
-        reader.close()
-    if start is not None and len(pending):
-        yield size, start, pending
+def packets(path: str, window_ms: float):
+    """The file's packets of ``window_ms``, as graphs/replay-open-loop.yaml's source plays
+    them (EventFileSource: graph time from 0), then the file time at graph time 0."""
+    src = BlockHarness(EventFileSource, {"path": path, "packet_hz": 1000.0 / window_ms},
+                       name="source", outputs=("events",))  # fmt: skip
+    out, period_us = src.outputs["events"], 1e6 * window_ms / 1000.0
+    while src.context.stop_requested is None:
+        src.run_timers(until_us=src.now_us + round(period_us))
+        yield from out
+        out.clear()
+    src.stop()
+    return int(src.metrics["source_t_offset_us"])
 
 
 def measure(path: str, window_ms: float) -> dict:
     """Per-window times (ns) and estimates (t_us, x, y, valid) of ours and the reference."""
-    window_us = int(round(window_ms * 1000))
-    ours = ref = None
-    t_origin = None
+    ours = ReplayChain(window_ms, {"origin_after_s": SKIP_S})
+    ref = None
     out = {"ours_ns": [], "ref_ns": [], "ours": [], "ref": [], "events": []}
     clock = time.perf_counter_ns
-    for size, start, ev in windows(path, window_us):
-        if ours is None:
-            t_origin = start  # graph time 0, as the replay graph plays the file
-            ours = ReplayChain(window_ms, {"origin_after_s": SKIP_S})
-            ref = ReferenceTracker(*size)
-        ev = ev.copy()
-        ev["t"] -= t_origin
-        t0_us = start - t_origin
-        packet = EventPacket(t_us=t0_us + window_us, t_start_us=t0_us,
-                             t_end_us=t0_us + window_us, width=size[0], height=size[1],
-                             events=ev)  # fmt: skip
+    played = packets(path, window_ms)
+    while True:
+        try:
+            packet = next(played)
+        except StopIteration as end:
+            t_origin = end.value
+            break
+        ev = packet.events
+        ref = ref or ReferenceTracker(packet.width, packet.height)
         a = clock()
         est = ours.window(packet)
         b = clock()
-        xy, valid = ref.window(ev["x"], ev["y"], t0_us + window_us)
+        xy, valid = ref.window(ev["x"], ev["y"], packet.t_end_us)
         c = clock()
         out["ours_ns"].append(b - a)
         out["ref_ns"].append(c - b)
         out["ours"].append(est)
-        out["ref"].append((t0_us + window_us // 2, xy[0], xy[1], valid))
+        mid = (packet.t_start_us + packet.t_end_us) // 2
+        out["ref"].append((mid, xy[0], xy[1], valid))
         out["events"].append(len(ev))
-    if ours is None:
+    if not out["events"] or not sum(out["events"]):
         raise EventFileError(path, None, "no events in the file")
     out["t_origin_us"] = t_origin
     return out
@@ -164,7 +157,7 @@ def main(argv: list[str]) -> int:
     try:
         truth = read_truth_csv(args.truth) if args.truth else None
         m = measure(args.file, args.window_ms)
-    except EventFileError as exc:
+    except (EventFileError, ParamError) as exc:  # the source names the file and the offset
         print(f"ultrafine: {exc}", file=sys.stderr)
         return 2
     scores = None if truth is None else scores_of(m, truth, args.window_ms)
