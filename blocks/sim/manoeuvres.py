@@ -25,15 +25,37 @@ class _Events:
     def __init__(self, rng: np.random.Generator, first_s: float) -> None:
         self.rng = rng
         self.start = np.zeros(0)  # event start times, s
+        self.before = np.zeros((1, 2))  # the displacement of all the events before each one
         self.next_s = first_s
 
-    def _draw_one(self) -> float:
-        """Draw the next event starting at ``self.next_s``; return the time after it."""
+    def _draw_one(self) -> tuple[np.ndarray, float]:
+        """Draw the event starting at ``self.next_s``: its whole displacement, and the time
+        after it."""
         raise NotImplementedError
+
+    def _at(self, t: np.ndarray, last: np.ndarray) -> np.ndarray:
+        """(n, 2) displacement at times ``t``, ``last`` the newest event begun by each (-1:
+        none)."""
+        raise NotImplementedError
+
+    def _heading(self) -> np.ndarray:
+        """A random direction (unit vector)."""
+        angle = self.rng.uniform(0.0, 2 * math.pi)
+        return np.array([math.cos(angle), math.sin(angle)])
 
     def cover(self, t_max: float) -> None:
         while self.next_s <= t_max:
-            self.next_s = self._draw_one()
+            self.start = np.append(self.start, self.next_s)
+            delta, self.next_s = self._draw_one()
+            self.before = np.vstack([self.before, self.before[-1] + delta])
+
+    def sample(self, t: np.ndarray):
+        """(x, y) displacement at times ``t`` (s)."""
+        t = np.asarray(t, dtype=float)
+        if t.size:
+            self.cover(float(t.max()))
+        out = self._at(t, np.searchsorted(self.start, t, side="right") - 1)
+        return out[:, 0], out[:, 1]
 
 
 class AttitudeSteps(_Events):
@@ -54,29 +76,19 @@ class AttitudeSteps(_Events):
         super().__init__(rng, first_s)
         self.every, self.lo, self.hi, self.rise = every_s, min_arcsec, max_arcsec, rise_ms / 1e3
         self.d = np.zeros((0, 2))  # each step's displacement
-        self.before = np.zeros((1, 2))  # sum of the steps before each one
 
-    def _draw_one(self) -> float:
-        size = self.rng.uniform(self.lo, self.hi)
-        angle = self.rng.uniform(0.0, 2 * math.pi)
-        d = size * np.array([math.cos(angle), math.sin(angle)])
-        self.start = np.append(self.start, self.next_s)
+    def _draw_one(self) -> tuple[np.ndarray, float]:
+        d = self.rng.uniform(self.lo, self.hi) * self._heading()
         self.d = np.vstack([self.d, d])
-        self.before = np.vstack([self.before, self.before[-1] + d])
-        return self.next_s + self.rng.uniform(0.5, 1.5) * self.every
+        return d, self.next_s + self.rng.uniform(0.5, 1.5) * self.every
 
-    def sample(self, t: np.ndarray):
-        t = np.asarray(t, dtype=float)
-        if t.size:
-            self.cover(float(t.max()))
-        k = np.searchsorted(self.start, t, side="right")  # steps begun by t
-        out = self.before[k].copy()  # all of them complete ...
-        last = k - 1
+    def _at(self, t: np.ndarray, last: np.ndarray) -> np.ndarray:
+        out = self.before[last + 1]  # all the steps begun by t complete ...
         on = last >= 0
         f = np.clip((t[on] - self.start[last[on]]) / self.rise, 0.0, 1.0)
         shape = 0.5 - 0.5 * np.cos(math.pi * f)  # ... but the newest one, maybe under way
         out[on] -= self.d[last[on]] * (1.0 - shape)[:, None]
-        return out[:, 0], out[:, 1]
+        return out
 
 
 class Slews(_Events):
@@ -103,23 +115,14 @@ class Slews(_Events):
         self.speed = (speed_min_arcsec_s, speed_max_arcsec_s)
         self.ramp = ramp_s
         self.dur, self.v = np.zeros(0), np.zeros((0, 2))  # each slew's duration, velocity
-        self.before = np.zeros((1, 2))  # displacement before each slew
 
-    def _draw_one(self) -> float:
+    def _draw_one(self) -> tuple[np.ndarray, float]:
         dur = self.rng.uniform(*self.slew)
-        speed = self.rng.uniform(*self.speed)
-        angle = self.rng.uniform(0.0, 2 * math.pi)
-        v = speed * np.array([math.cos(angle), math.sin(angle)])
-        self.start = np.append(self.start, self.next_s)
+        v = self.rng.uniform(*self.speed) * self._heading()
         self.dur, self.v = np.append(self.dur, dur), np.vstack([self.v, v])
-        self.before = np.vstack([self.before, self.before[-1] + v * (dur - self.ramp)])
-        return self.next_s + dur + self.rng.uniform(*self.hold)
+        return v * (dur - self.ramp), self.next_s + dur + self.rng.uniform(*self.hold)
 
-    def sample(self, t: np.ndarray):
-        t = np.asarray(t, dtype=float)
-        if t.size:
-            self.cover(float(t.max()))
-        k = np.searchsorted(self.start, t, side="right") - 1  # the newest slew begun by t
+    def _at(self, t: np.ndarray, k: np.ndarray) -> np.ndarray:
         out = np.zeros((t.size, 2))
         on = k >= 0
         kk = k[on]
@@ -131,4 +134,4 @@ class Slews(_Events):
             np.where(tau < d - r, tau - r / 2, (d - r) - (d - tau) ** 2 / (2 * r)),
         )
         out[on] = self.before[kk] + self.v[kk] * dist[:, None]
-        return out[:, 0], out[:, 1]
+        return out
