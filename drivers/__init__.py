@@ -3,7 +3,20 @@
 Blocks use these classes and never import python-can or canopen themselves.
 """
 
-from .canopen_stage import CanopenStage, StageBusConfig, StageBusError, StageSnapshot
+from .canopen_stage import (
+    CanopenStage,
+    StageBusConfig,
+    StageBusError,
+    StageSnapshot,
+    check_interface,
+)
 from .sim_drive import SimDrive
 
-__all__ = ["CanopenStage", "SimDrive", "StageBusConfig", "StageBusError", "StageSnapshot"]
+__all__ = [
+    "CanopenStage",
+    "SimDrive",
+    "StageBusConfig",
+    "StageBusError",
+    "StageSnapshot",
+    "check_interface",
+]

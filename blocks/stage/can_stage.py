@@ -18,8 +18,13 @@ from ultrafine.blocks.stage.models import (
     STATUS_LIMIT_Y,
     STATUS_MOVING,
 )
-from ultrafine.drivers import CanopenStage, SimDrive, StageBusConfig, StageBusError
-from ultrafine.drivers.canopen_stage import check_interface
+from ultrafine.drivers import (
+    CanopenStage,
+    SimDrive,
+    StageBusConfig,
+    StageBusError,
+    check_interface,
+)
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param, ParamError
 

@@ -88,6 +88,8 @@ def test_the_compiled_packet_check_agrees_with_numpy(monkeypatch):
     and counts."""
     import ultrafine.blocks.perception.batcher as batcher_module
 
+    assert batcher_module.packet_drops is not None  # numba is a core dependency
+
     rng = np.random.default_rng(5)
     packets = []
     for i in range(40):

@@ -176,7 +176,9 @@ def test_events_outside_the_declared_sensor_are_dropped_counted_and_named():
     h.block.stop()
     assert h.metrics["block_outside_events"] > 0
     assert len(h.context.warnings) == 1 and "1280 x 600" in h.context.warnings[0]
-    assert h.outputs["state"][-1].state in ("tracking", "lost", "acquiring")
+    # the stars on the declared sensor are tracked, and only they are in the map
+    last = h.outputs["state"][-1]
+    assert last.state == "tracking" and last.map_stars == int((stars[:, 1] < 600).sum())
 
 
 def test_a_recording_that_starts_inside_a_step_is_tracked_from_its_first_windows():
