@@ -27,10 +27,10 @@ import math
 import numpy as np
 
 from ultrafine.blocks.perception import event_kernels as k
+from ultrafine.blocks.perception.event_map import CONFIRMED, PROBATION, StarMap
 from ultrafine.blocks.perception.event_rings import FreeRing, OnRing, pow2
 from ultrafine.blocks.perception.event_steps import StepWatch
 
-MAX_STARS = 64
 VALID_US = 100_000  # an estimate is valid while min_stars stars were seen this recently
 DROP_US = 20_000
 BIAS_EVENTS = 200  # the events a tick's innovation bias is judged on, at most
@@ -86,28 +86,9 @@ class TrackerCore:
         self.hot = np.zeros(n, np.uint32)
         self.epoch_us = 250_000
         self.hot_min = max(int(round(s.hot_min_rate_hz * 1.5 * self.epoch_us / 1e6)), 4)
-        # wrapped grids a power of two wide and high, beyond the sensor (a few cells more)
-        gw, gh = (pow2(n // k.CELL_PX + 8) for n in (s.width, s.height))
-        self.grid_w, self.mask_x, self.mask_y = gw, gw - 1, gh - 1
-        self.grid = np.zeros((gw * gh, 3), np.float32)
-        self.star_cell = np.full(gw * gh, -1, np.int16)
-        self.star_m = np.zeros((MAX_STARS, 2))
-        self.star_state = np.zeros(MAX_STARS, np.int8)  # 0 free slot, 1 probation, 2 confirmed
-        # probation: sums of x, y, t, t^2, x t, y t (t in s from the star's birth, star_t0);
-        # confirmed: the tick's summed innovations in the first two
-        self.star_sum = np.zeros((MAX_STARS, 6))
-        self.star_t0 = np.zeros(MAX_STARS, np.int64)
-        self.star_n = np.zeros(MAX_STARS, np.int64)
-        self.star_last = np.zeros(MAX_STARS, np.int64)
-        self.star_tick = np.zeros(MAX_STARS, np.int64)
-        self.star_err = np.zeros((MAX_STARS, 2))  # confirmed: summed innovations less the mean
-        self.star_err_n = np.zeros(MAX_STARS)
-        self.star_m0 = np.zeros((MAX_STARS, 2))  # where the star was confirmed
-        self.star_anchor = np.zeros(MAX_STARS, bool)  # one of the origin's stars
-        self.star_marked = np.zeros((MAX_STARS, 2))  # where its cells were marked
+        self.map = StarMap(s.width, s.height, s.gate_px)
         self.free = FreeRing()
         self.ons = OnRing()
-        self.cand = np.zeros((512, 2), np.int64)
         self.kf = np.zeros(18)
         self.kf[k.TAU] = s.velocity_tau_ms / 1000
         self.kf[k.QS] = 1.0
@@ -151,29 +132,25 @@ class TrackerCore:
         self.free.ensure(self.ctr, n)
         ctr = self.ctr
         ctr[k.N_ASSIGNED] = ctr[k.N_FREE] = ctr[k.N_CAND] = ctr[k.N_UPDATES] = 0
-        self.star_tick[:] = 0
-        confirmed = self.star_state == 2
-        self.star_sum[confirmed] = 0.0
-        self.star_n[confirmed] = 0
+        m = self.map
+        m.new_tick()
         memory_us = int(s.memory_ms * 1000)
-        background = 9 * self.free_rate * memory_us / self._cells_on_sensor()
+        background = 9 * self.free_rate * memory_us / m.cells_on_sensor()
         spawn_min = max(12.0, background + 6.0 * math.sqrt(background))
         if n:
             k.process_events(
                 x, y, p, t, s.width, s.height, not flash, shx, shy,
                 self.hot, self.epoch_us,
                 self.hot_min, s.hot_ratio, self.kf, self.ctr,
-                self.star_cell, self.star_m, self.star_state, self.star_sum, self.star_n,
-                self.star_last, self.star_tick, self.star_t0,
-                self.grid, self.mask_x, self.mask_y, self.grid_w,
-                *self.free.arrays(), self.cand, spawn_min, self.ons.x, self.ons.y, self.ons.t,
+                *m.loop_arrays(),
+                *self.free.arrays(), m.cand, spawn_min, self.ons.x, self.ons.y, self.ons.t,
             )  # fmt: skip
         self._adapt_q()
         self._predict_to(t_end_us)
-        self.free.expire(self.ctr, self.grid, t_end_us - memory_us)
+        self.free.expire(self.ctr, m.grid, t_end_us - memory_us)
         in_ring = int(self.ctr[k.FREE_HEAD] - self.ctr[k.FREE_TAIL])
         self.free_rate = in_ring / memory_us
-        confirmed = self.star_state == 2
+        confirmed = m.star_state == CONFIRMED
         assigned = int(self.ctr[k.N_ASSIGNED])
         jumped = False
         if not flash:
@@ -184,14 +161,14 @@ class TrackerCore:
             if not jumped and not (self.steps.watching or ghosts):
                 self._spawn(background)
             self._review(t_end_us, confirm=not self.steps.watching)
-        confirmed = self.star_state == 2
-        seen = int(np.count_nonzero(confirmed & (self.star_tick > 0)))
-        recent = confirmed & (self.star_last >= t_end_us - max(3 * span, VALID_US))
+        confirmed = m.star_state == CONFIRMED
+        seen = int(np.count_nonzero(confirmed & (m.star_tick > 0)))
+        recent = confirmed & (m.star_last >= t_end_us - max(3 * span, VALID_US))
         valid = self.origin_t_us is not None and int(np.count_nonzero(recent)) >= s.min_stars
         kf = self.kf
         cov = _cov4(kf)
         return TickResult(t_end_us, bool(valid), kf[k.TX], kf[k.TY], kf[k.VX], kf[k.VY], cov,
-                          seen, int(np.count_nonzero(self.star_state)), int(self.ctr[k.N_UPDATES]),
+                          seen, m.used(), int(self.ctr[k.N_UPDATES]),
                           int(self.ctr[k.N_FREE]), jumped)  # fmt: skip
 
     # -- the filter ---------------------------------------------------------------------
@@ -213,8 +190,8 @@ class TrackerCore:
             return
         if n < 10:
             return
-        c = self.star_state == 2
-        d = self.star_sum[c, :2].sum(axis=0)
+        c = self.map.star_state == CONFIRMED
+        d = self.map.star_sum[c, :2].sum(axis=0)
         # about chi-square(2) / 2 when unbiased; the events counted at most BIAS_EVENTS, so
         # that a long tick (more events) does not see a lag a short one would not
         z = float(d @ d) / (2 * n * self.kf[k.R]) * min(BIAS_EVENTS / n, 1.0)
@@ -235,74 +212,30 @@ class TrackerCore:
     # -- map upkeep -----------------------------------------------------------------------
     def _spawn(self, background: float) -> None:
         """Stars born where free events stand out of the background and their surroundings."""
-        s, nc = self.s, int(self.ctr[k.N_CAND])
-        room = s.max_stars - int(np.count_nonzero(self.star_state))
-        if nc == 0 or room <= 0:
-            return
-        out = np.zeros((min(room, 16), 2))
-        sep2 = (2 * s.gate_px + k.CELL_PX) ** 2
-        born = k.choose_births(self.cand, nc, self.grid, self.mask_x, self.mask_y, self.grid_w,
-                               self.star_m,
-                               self.star_state, *self._on_sensor(), s.width, s.height,
-                               s.edge_margin_px, sep2, background, out)  # fmt: skip
-        for j, (mx, my) in zip(np.flatnonzero(self.star_state == 0), out[:born], strict=False):
-            self.star_state[j], self.star_m[j] = 1, (mx, my)
-            self.star_sum[j], self.star_n[j], self.star_last[j] = 0.0, 0, self.kf[k.T_KF]
-            self.star_t0[j] = self.kf[k.T_KF]
-            self._mark(j)
-
-    def _refine(self) -> None:
-        """Confirmed stars move to the mean of their events' offsets from them, less the
-        mean offset of the anchors (the stars the origin was taken from, while any is
-        seen): what one star keeps showing that the anchors do not is its own map error (a
-        star confirmed after 20 events is known to a quarter pixel), while the anchors' mean,
-        and so the origin, stays put. Without anchors in view, all stars are the reference."""
-        moved = np.empty(MAX_STARS, np.int64)
-        n = k.refine_stars(self.star_state, self.star_n, self.star_sum, self.star_anchor,
-                           self.star_err, self.star_err_n, self.star_m0, self.star_m,
-                           self.star_marked, float(self.s.confirm_events), moved)  # fmt: skip
-        for j in moved[:n]:
-            self._unmark(j)
-            self._mark(j)
+        room = self.s.max_stars - self.map.used()
+        self.map.spawn(int(self.ctr[k.N_CAND]), room, self._on_sensor(), self.s.edge_margin_px,
+                       background, self.kf[k.T_KF])  # fmt: skip
 
     def _review(self, t_us: int, confirm: bool) -> None:
         """Probation stars move to their events' mean, and are confirmed after enough of
         them; silent stars and stars off the sensor leave."""
-        s = self.s
-        self._refine()
-        probation = np.flatnonzero(self.star_state == 1)
-        fits = {int(j): self._fit(j, t_us) for j in probation[self.star_n[probation] >= 5]}
+        s, m = self.s, self.map
+        m.refine(s.confirm_events)
+        probation = np.flatnonzero(m.star_state == PROBATION)
+        fits = {int(j): m.fit(j, t_us) for j in probation[m.star_n[probation] >= 5]}
         for j, (pos, _vel, _w) in fits.items():
-            self._unmark(j)
             # before the origin the filter stands still: a star moves in map coordinates too
-            mean = self.star_sum[j, :2] / self.star_n[j]
-            self.star_m[j] = pos if self.origin_t_us is None else mean
-            self._mark(j)
-        ready = probation[self.star_n[probation] >= s.confirm_events]
+            mean = m.star_sum[j, :2] / m.star_n[j]
+            m.move(j, pos if self.origin_t_us is None else mean)
+        ready = probation[m.star_n[probation] >= s.confirm_events]
         if not confirm:
             ready = ready[:0]
         if self.origin_t_us is None:
             if t_us < self.origin_after_us or ready.size < s.min_stars:
                 return self._drop(t_us)
             self._take_origin(ready, fits, t_us)
-        for j in ready:
-            self.star_state[j] = 2
-            self.star_m0[j], self.star_err[j], self.star_err_n[j] = self.star_m[j], 0.0, 0.0
-            self.star_sum[j], self.star_n[j] = 0.0, 0
+        m.confirm(ready)
         self._drop(t_us)
-
-    def _fit(self, j: int, t_us: int) -> tuple[np.ndarray, np.ndarray, float]:
-        """A probation star's position at ``t_us`` and velocity (px/s) from its events, by
-        least squares, and the weight of the velocity (events x time spread^2)."""
-        n = float(self.star_n[j])
-        sx, sy, st, stt, sxt, syt = self.star_sum[j]
-        mean, t_bar = np.array([sx, sy]) / n, st / n
-        var_t = stt / n - t_bar * t_bar
-        vel = np.zeros(2)
-        if var_t > 1e-6:  # events over more than ~1 ms
-            vel = (np.array([sxt, syt]) / n - mean * t_bar) / var_t
-        now = (t_us - self.star_t0[j]) * 1e-6
-        return mean + vel * (now - t_bar), vel, n * max(var_t, 0.0)
 
     def _take_origin(self, ready: np.ndarray, fits: dict, t_us: int) -> None:
         """The map's origin: the ready stars where they were at their events' mean time
@@ -310,21 +243,20 @@ class TrackerCore:
         its own mean time differs from t0), and the filter started at ``t_us`` where that
         velocity has taken the field since (a prediction the events then correct; an error
         in the map itself would stay). Stars not yet ready start their probation again."""
+        m = self.map
         w = np.array([fits[int(j)][2] for j in ready])
         vel = np.array([fits[int(j)][1] for j in ready])
         common = (w[:, None] * vel).sum(axis=0) / w.sum() if w.sum() > 0 else np.zeros(2)
-        n = self.star_n[ready].astype(np.float64)
-        t_bar = self.star_t0[ready] + 1e6 * self.star_sum[ready, 2] / n  # us
+        n = m.star_n[ready].astype(np.float64)
+        t_bar = m.star_t0[ready] + 1e6 * m.star_sum[ready, 2] / n  # us
         t0 = float((n * t_bar).sum() / n.sum())
         for j, tb in zip(ready, t_bar, strict=True):
-            self._unmark(j)
-            self.star_m[j] = self.star_sum[j, :2] / self.star_n[j] + common * (t0 - tb) / 1e6
-            self._mark(j)
+            m.move(j, m.star_sum[j, :2] / m.star_n[j] + common * (t0 - tb) / 1e6)
         self.origin_t_us = int(round(t0))
-        self.star_anchor[ready] = True
+        m.star_anchor[ready] = True
         # the map stands for the field at t0, measured over the stars' probations: the
         # window centred on t0 as long as the earliest probation began before it
-        half = max(t0 - float(self.star_t0[ready].min()), 0.0)
+        half = max(t0 - float(m.star_t0[ready].min()), 0.0)
         self.origin_window_us = (int(round(t0 - half)), int(round(t0 + half)))
         # the velocity is left to the filter: within a window an event's time says little
         # of where its star was (a dim pixel fires tens of ms late, at random), so the
@@ -332,25 +264,15 @@ class TrackerCore:
         self._restart_filter(np.zeros(2), 0.05, int(round(t0)))
         self.kf[k.P11] = 1e3
         k.predict(self.kf, t_us)
-        for j in np.setdiff1d(np.flatnonzero(self.star_state == 1), ready):
-            self.star_sum[j], self.star_n[j], self.star_t0[j] = 0.0, 0, t_us
+        m.restart_probation(np.setdiff1d(np.flatnonzero(m.star_state == PROBATION), ready), t_us)
 
     def _drop(self, t_us: int) -> None:
         """Silent stars and stars off the sensor leave the map (looked at every DROP_US: a
         star off the sensor has no events to steer with anyway)."""
-        s = self.s
         if t_us < self._next_drop_us:
             return
         self._next_drop_us = t_us + DROP_US
-        used = np.flatnonzero(self.star_state > 0)
-        on = self.star_m[used] + self._on_sensor()
-        g = s.gate_px
-        off = (on[:, 0] < -g) | (on[:, 0] > s.width - 1 + g) | (on[:, 1] < -g)
-        off |= on[:, 1] > s.height - 1 + g
-        silent = self.star_last[used] < t_us - int(s.drop_ms * 1000)
-        for j in used[off | silent]:
-            self._unmark(j)
-            self.star_state[j], self.star_anchor[j] = 0, False
+        self.map.drop(t_us, self._on_sensor(), int(self.s.drop_ms * 1000))
 
     @property
     def event_spread_px(self) -> float:
@@ -369,9 +291,7 @@ class TrackerCore:
 
     def map_on_sensor(self) -> tuple[np.ndarray, np.ndarray]:
         """The map stars where they are on the sensor now, and which saw events this tick."""
-        used = np.flatnonzero(self.star_state > 0)
-        seen = np.flatnonzero(self.star_tick[used] > 0)
-        return self.star_m[used] + self._on_sensor(), seen
+        return self.map.on_sensor(self._on_sensor())
 
     def _on_sensor(self) -> np.ndarray:
         """The translation from map to sensor now: the field's, plus the stage's shift."""
@@ -381,18 +301,6 @@ class TrackerCore:
         if self._zeros.size < n:
             self._zeros = np.zeros(pow2(n))
         return self._zeros[:n]
-
-    def _cells_on_sensor(self) -> float:
-        return self.s.width * self.s.height / k.CELL_PX**2
-
-    def _mark(self, j: int) -> None:
-        self.star_marked[j] = self.star_m[j]
-        k.mark_star(self.star_cell, j, *self.star_m[j], self.s.gate_px, self.mask_x,
-                    self.mask_y, self.grid_w, True)  # fmt: skip
-
-    def _unmark(self, j: int) -> None:
-        k.mark_star(self.star_cell, j, *self.star_marked[j], self.s.gate_px,
-                    self.mask_x, self.mask_y, self.grid_w, False)  # fmt: skip
 
     # -- attitude steps -------------------------------------------------------------------
     def _check_jump(self, assigned: int, confirmed: np.ndarray, t_us: int) -> bool:
@@ -410,8 +318,8 @@ class TrackerCore:
         if x.size < 8:
             return False
         idx = np.flatnonzero(confirmed)
-        idx = idx[np.argsort(-self.star_err_n[idx], kind="stable")]  # the busiest first
-        stars = self.star_m[idx] + self.kf[[k.TX, k.TY]]
+        idx = idx[np.argsort(-self.map.star_err_n[idx], kind="stable")]  # the busiest first
+        stars = self.map.star_m[idx] + self.kf[[k.TX, k.TY]]
         jump = self.steps.vote(x, y, stars, max(2.0, 0.5 * self.gate_px))
         if jump is None:
             return False
@@ -425,7 +333,7 @@ class TrackerCore:
         return True
 
     def _clear_free(self) -> None:
-        self.free.expire(self.ctr, self.grid, np.iinfo(np.int64).max)
+        self.free.expire(self.ctr, self.map.grid, np.iinfo(np.int64).max)
 
 
 def _cov4(kf: np.ndarray) -> np.ndarray:
