@@ -320,7 +320,8 @@ class TrackerCore:
         idx = np.flatnonzero(confirmed)
         idx = idx[np.argsort(-self.map.star_err_n[idx], kind="stable")]  # the busiest first
         stars = self.map.star_m[idx] + self.kf[[k.TX, k.TY]]
-        jump = self.steps.vote(x, y, stars, max(2.0, 0.5 * self.gate_px))
+        field = self.kf[[k.TX, k.TY]] if back_us == 0 else None  # a burst: it may be jitter
+        jump = self.steps.vote(x, y, stars, max(2.0, 0.5 * self.gate_px), t_us, self.ticks, field)
         if jump is None:
             return False
         self.kf[k.GX], self.kf[k.GY] = self.kf[k.TX], self.kf[k.TY]

@@ -5,7 +5,9 @@ milliseconds. Its signs, tick by tick: the free events (those of no map star) ju
 their running mean, because the step lights the stars' paths; or the map stars' own
 events fall silent while free ones go on. Then the newest events vote, pair by pair with
 the map's stars, for the translation that puts most of them on stars
-(``event_kernels.vote_translation``).
+(``event_kernels.vote_translation``). A platform that shakes by pixels (white jitter
+redrawn every few ms) offers such a candidate every few ticks: the recent candidates then
+raise the least step and make a burst's step be found twice in a row (:class:`Candidates`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,36 @@ MATCH_STARS = 30  # against at most this many stars (those with the most events)
 MATCH_BIN_PX = 2.0  # the translation votes' bins
 BURST_TICKS = 5  # after a burst, look for a step this many ticks (it may not be over)
 SILENT_EVERY = 5  # while the stars stay silent, look every this many ticks
+# A step is rare; a platform shaking by pixels (jitter redrawn every few ms) offers a
+# candidate every few ticks. Within SHAKE_US of the newest: CONFIRM_LOOKS candidates make a
+# burst's step need two looks in a row that agree within AGREE_PX; SHAKE_LOOKS make the
+# least step 1.25 times their 90th percentile size.
+SHAKE_US = 1_000_000
+CONFIRM_LOOKS, SHAKE_LOOKS = 3, 10
+AGREE_PX = 2 * MATCH_BIN_PX
+
+
+class Candidates:
+    """The recent candidate steps (time, size): how much the platform shakes."""
+
+    def __init__(self, keep: int = 4 * SHAKE_LOOKS) -> None:
+        self.t_us = np.full(keep, np.iinfo(np.int64).min // 2, np.int64)
+        self.size_px = np.zeros(keep)
+        self.n = 0
+
+    def add(self, t_us: int, size_px: float) -> None:
+        i = self.n % self.t_us.size
+        self.t_us[i], self.size_px[i] = t_us, size_px
+        self.n += 1
+
+    def recent(self, t_us: int) -> np.ndarray:
+        """The sizes (px) of the candidates within SHAKE_US before ``t_us``."""
+        return self.size_px[self.t_us > t_us - SHAKE_US]
+
+    def least_step_px(self, t_us: int) -> float:
+        """A step must stand out of a shaking platform's candidates (0: not shaking)."""
+        sizes = self.recent(t_us)
+        return 1.25 * float(np.percentile(sizes, 90)) if sizes.size >= SHAKE_LOOKS else 0.0
 
 
 @dataclasses.dataclass
@@ -41,6 +73,8 @@ class StepWatch:
         self.weak_ticks = 0  # ticks in a row the map stars were silent
         self.burst_ticks = 0  # ticks left to look for a step after a burst of free events
         self._hist: np.ndarray | None = None  # the votes' histogram (reused)
+        self.candidates = Candidates()
+        self._pending: tuple[int, np.ndarray] | None = None  # a burst's last vote: tick, place
 
     def look(self, tick: int, free: int, assigned: int, tracking: bool) -> int | None:
         """Whether to look for a step this tick: None, 0 (a burst: match the ON events of
@@ -77,11 +111,15 @@ class StepWatch:
         self.free_avg = (1 - a) * self.free_avg + a * free
         return burst
 
-    def vote(self, x: np.ndarray, y: np.ndarray, stars_px: np.ndarray, min_move_px: float):
+    def vote(self, x: np.ndarray, y: np.ndarray, stars_px: np.ndarray, min_move_px: float,
+             t_us: int, tick: int, field_px: np.ndarray | None = None):  # fmt: skip
         """Where the events (x, y) put the stars (``stars_px``: on the sensor now, busiest
         first): a :class:`Jump` if enough stars agree on a translation at least
-        ``min_move_px`` away that explains clearly more events than the stars where they
-        are (a turn or a lag would explain as many), else None."""
+        ``min_move_px`` away (more on a shaking platform) that explains clearly more events
+        than the stars where they are (a turn or a lag would explain as many), else None.
+        ``field_px`` (the filter's translation now) is given for a burst's look: on a
+        shaking platform its place must then be found at ticks ``tick`` - 1 and ``tick``,
+        since a step holds while a jitter puts each tick's events somewhere else."""
         x, y, stars_px = x[-MATCH_EVENTS:], y[-MATCH_EVENTS:], stars_px[:MATCH_STARS]
         nb = 2 * int(np.ceil(self.search_px / MATCH_BIN_PX))
         if self._hist is None or self._hist.shape[0] != nb:
@@ -91,11 +129,20 @@ class StepWatch:
             stars_px[:, 1].copy(), self.search_px, MATCH_BIN_PX, 1.5, self._hist)  # fmt: skip
         n = stars_px.shape[0]
         need = min(max(self.min_stars, int(0.4 * n)), n)
+        if stars >= need:
+            self.candidates.add(t_us, float(np.hypot(dx, dy)))
+        min_move_px = max(min_move_px, self.candidates.least_step_px(t_us))
         if stars < need or float(np.hypot(dx, dy)) < min_move_px or events < 1.5 * here:
             if self.weak_ticks > 200:  # long lost: forget the past average
                 self.assigned_avg *= 0.5
             return None
+        if field_px is not None and self.candidates.recent(t_us).size >= CONFIRM_LOOKS:
+            place, seen = field_px + np.array([dx, dy]), self._pending
+            self._pending = (tick, place)
+            if seen is None or seen[0] != tick - 1 or np.hypot(*(place - seen[1])) > AGREE_PX:
+                return None
         self.weak_ticks = self.burst_ticks = 0
+        self._pending = None
         return Jump(np.array([dx, dy]), events)
 
     @property

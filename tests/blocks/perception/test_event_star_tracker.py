@@ -84,6 +84,22 @@ def test_an_attitude_step_is_followed_without_overshoot():
     assert m["block_jumps"] >= 1
 
 
+def test_a_platform_shaking_by_pixels_is_no_string_of_steps():
+    rng = np.random.default_rng(9)
+    stars = sky(rng, 15)
+    draws = rng.normal(0, 2.0, (400, 2))  # 2 px per axis, redrawn every 10 ms (1e-7)
+
+    def shake(t):
+        return draws[(np.asarray(t) // 10_000).astype(int)]
+
+    states, m = run(lambda a, b: events_of(rng, stars, shake, a, b), 300)
+    # each draw offers a candidate step of pixels: taken, each would restart the filter
+    # somewhere else (48 of them before the candidates were counted)
+    assert m["block_jumps"] <= 5
+    late = [s for s in states if s.t_us > 500_000]
+    assert late and all(s.valid and s.state == "tracking" for s in late)
+
+
 def test_a_flash_no_stars_and_too_few_stars_give_states_not_exceptions():
     rng = np.random.default_rng(4)
     stars = sky(rng, 2)
