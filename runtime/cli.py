@@ -1,4 +1,5 @@
-"""The ``ultrafine`` command line: run, check, blocks, graph, bench, reproduce, view, inspect.
+"""The ``ultrafine`` command line: run, check, blocks, graph, bench, calibrate, reproduce,
+view, inspect.
 
 Exit status: 0 success, 1 a run that failed (a block raised, a process died), 2 bad input
 (graph validation errors, bad arguments).
@@ -27,6 +28,8 @@ BENCHES = {
     "open-loop": "ultrafine.tools.open_loop_results",
     "closed-loop": "ultrafine.tools.closed_loop_results",
 }
+
+CALIBRATIONS = {"latency": "ultrafine.tools.latency_calibration"}
 
 
 def _version() -> str:
@@ -144,6 +147,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return module.main(args.rest)
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    module = importlib.import_module(CALIBRATIONS[args.what])
+    return module.main(args.rest)
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from ultrafine.tools.reproduce import main as reproduce_main
 
@@ -254,6 +262,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", choices=sorted(BENCHES))
     p.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own options")
     p.set_defaults(fn=cmd_bench)
+
+    p = sub.add_parser("calibrate", help="calibrations from runs: " + ", ".join(CALIBRATIONS))
+    p.add_argument("what", choices=sorted(CALIBRATIONS))
+    p.add_argument("rest", nargs=argparse.REMAINDER, help="the calibration's own options")
+    p.set_defaults(fn=cmd_calibrate)
 
     p = sub.add_parser(
         "reproduce",
