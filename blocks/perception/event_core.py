@@ -122,6 +122,7 @@ class TrackerCore:
         if shx is None:
             shx = shy = self._no_shift(n)
         span = max(t_end_us - self.last_t, 1)
+        self._span_us = span
         # a flash lights the whole sensor at once: its events are counted, not used
         flash = self.ticks > 10 and n > 20 * self.event_rate * span + 200
         if not flash:
@@ -308,7 +309,8 @@ class TrackerCore:
         its velocity kept (a step's motion is over; a harmonic's goes on) and its position
         open; for GHOST_US the old place's events are ignored."""
         tracking = self.origin_t_us is not None and bool(confirmed.any())
-        back_us = self.steps.look(self.ticks, int(self.ctr[k.N_FREE]), assigned, tracking)
+        back_us = self.steps.look(self.ticks, int(self.ctr[k.N_FREE]), assigned, tracking,
+                                  t_us, self._span_us)  # fmt: skip
         if back_us is None or self.stage_moved:
             return False
         if back_us == 0:
@@ -321,7 +323,7 @@ class TrackerCore:
         idx = idx[np.argsort(-self.map.star_err_n[idx], kind="stable")]  # the busiest first
         stars = self.map.star_m[idx] + self.kf[[k.TX, k.TY]]
         field = self.kf[[k.TX, k.TY]] if back_us == 0 else None  # a burst: it may be jitter
-        jump = self.steps.vote(x, y, stars, max(2.0, 0.5 * self.gate_px), t_us, self.ticks, field)
+        jump = self.steps.vote(x, y, stars, max(2.0, 0.5 * self.gate_px), t_us, field)
         if jump is None:
             return False
         self.kf[k.GX], self.kf[k.GY] = self.kf[k.TX], self.kf[k.TY]

@@ -21,15 +21,23 @@ from ultrafine.blocks.perception import event_kernels as k
 MATCH_EVENTS = 2000  # a step is matched on the newest events, at most this many,
 MATCH_STARS = 30  # against at most this many stars (those with the most events)
 MATCH_BIN_PX = 2.0  # the translation votes' bins
-BURST_TICKS = 5  # after a burst, look for a step this many ticks (it may not be over)
-SILENT_EVERY = 5  # while the stars stay silent, look every this many ticks
+BURST_US = 40_000  # after a burst, look for a step this long (it may not be over)
+SILENT_EVERY_US = 50_000  # while the stars stay silent, look this often
+# silence is judged on time, not ticks (a 500 Hz loop's are 2 ms): a stretch is silent only
+# once the stars would have made this many events in it at their usual rate
+SILENT_EVENTS = 20
+RATE_TAU_US = 100_000  # the stars' usual event rate is a running mean over this long
 # A step is rare; a platform shaking by pixels (jitter redrawn every few ms) offers a
 # candidate every few ticks. Within SHAKE_US of the newest: CONFIRM_LOOKS candidates make a
-# burst's step need two looks in a row that agree within AGREE_PX; SHAKE_LOOKS make the
-# least step 1.25 times their 90th percentile size.
+# burst's step need two looks AGREE_US apart (other ON events) that agree within AGREE_PX;
+# SHAKE_LOOKS make the
+# least step SHAKE_MARGIN times their 90th percentile size (a jitter of 2 px per axis:
+# about 10 px, which its candidates pass about once a minute).
 SHAKE_US = 1_000_000
 CONFIRM_LOOKS, SHAKE_LOOKS = 3, 10
+SHAKE_MARGIN = 1.75
 AGREE_PX = 2 * MATCH_BIN_PX
+AGREE_US = (10_000, 30_000)
 
 
 class Candidates:
@@ -52,7 +60,7 @@ class Candidates:
     def least_step_px(self, t_us: int) -> float:
         """A step must stand out of a shaking platform's candidates (0: not shaking)."""
         sizes = self.recent(t_us)
-        return 1.25 * float(np.percentile(sizes, 90)) if sizes.size >= SHAKE_LOOKS else 0.0
+        return SHAKE_MARGIN * float(np.percentile(sizes, 90)) if sizes.size >= SHAKE_LOOKS else 0.0
 
 
 @dataclasses.dataclass
@@ -69,34 +77,39 @@ class StepWatch:
     def __init__(self, search_px: float, min_stars: int, memory_ms: float) -> None:
         self.search_px, self.min_stars, self.memory_ms = search_px, min_stars, memory_ms
         self.free_avg = 0.0  # free events per tick, a running mean over the ticks
-        self.assigned_avg = 0.0  # events of map stars per tick, over the ticks they were seen
-        self.weak_ticks = 0  # ticks in a row the map stars were silent
-        self.burst_ticks = 0  # ticks left to look for a step after a burst of free events
+        self.assigned_rate = 0.0  # events of map stars per us, over the ticks they were seen
+        self.silent_us = 0  # how long the map stars have been silent (ticks in a row)
+        self.burst_until_us = -1  # look for a step until then, after a burst of free events
+        self._last_t_us = 0
         self._hist: np.ndarray | None = None  # the votes' histogram (reused)
         self.candidates = Candidates()
-        self._pending: tuple[int, np.ndarray] | None = None  # a burst's last vote: tick, place
+        self._pending: tuple[int, np.ndarray] | None = None  # a burst's first vote: time, place
 
-    def look(self, tick: int, free: int, assigned: int, tracking: bool) -> int | None:
-        """Whether to look for a step this tick: None, 0 (a burst: match the ON events of
-        the last 10 ms, where the field is now) or how far back (us) to match the free
-        events (the stars have been silent that long)."""
+    def look(self, tick: int, free: int, assigned: int, tracking: bool, t_us: int,
+             span_us: int) -> int | None:  # fmt: skip
+        """Whether to look for a step this tick (ending at ``t_us``, ``span_us`` long): None,
+        0 (a burst: match the ON events of the last 10 ms, where the field is now) or how
+        far back (us) to match the free events (the stars have been silent that long)."""
+        self._last_t_us = t_us
         burst = self._free_burst(tick, free)
         if not tracking:
             return None
-        if assigned < 0.3 * self.assigned_avg and free > assigned:
-            self.weak_ticks += 1
+        before_us = self.silent_us
+        if assigned < 0.3 * self.assigned_rate * span_us and free > assigned:
+            self.silent_us += span_us
         else:
-            self.assigned_avg = 0.9 * self.assigned_avg + 0.1 * assigned
-            self.weak_ticks = 0
+            a = 1.0 - np.exp(-span_us / RATE_TAU_US)
+            self.assigned_rate += a * (assigned / max(span_us, 1) - self.assigned_rate)
+            self.silent_us = 0
         if burst:
-            self.burst_ticks = BURST_TICKS
-        elif self.burst_ticks:
-            self.burst_ticks -= 1
-        if self.burst_ticks:
+            self.burst_until_us = t_us + BURST_US
+        if t_us <= self.burst_until_us:
             return 0
-        # a few quiet ticks are chance (stars in a hold fire in bursts)
-        if self.weak_ticks and self.weak_ticks % SILENT_EVERY == 0:
-            return min(10_000 * self.weak_ticks, int(self.memory_ms * 1000))
+        # a few quiet ticks are chance (stars in a hold fire in bursts, a stabilised field
+        # makes few events): silence is a stretch the stars would have filled
+        silent = self.assigned_rate * self.silent_us >= SILENT_EVENTS
+        if silent and self.silent_us // SILENT_EVERY_US > before_us // SILENT_EVERY_US:
+            return min(self.silent_us, int(self.memory_ms * 1000))
         return None
 
     def _free_burst(self, tick: int, free: int) -> bool:
@@ -112,14 +125,14 @@ class StepWatch:
         return burst
 
     def vote(self, x: np.ndarray, y: np.ndarray, stars_px: np.ndarray, min_move_px: float,
-             t_us: int, tick: int, field_px: np.ndarray | None = None):  # fmt: skip
+             t_us: int, field_px: np.ndarray | None = None):  # fmt: skip
         """Where the events (x, y) put the stars (``stars_px``: on the sensor now, busiest
         first): a :class:`Jump` if enough stars agree on a translation at least
         ``min_move_px`` away (more on a shaking platform) that explains clearly more events
         than the stars where they are (a turn or a lag would explain as many), else None.
         ``field_px`` (the filter's translation now) is given for a burst's look: on a
-        shaking platform its place must then be found at ticks ``tick`` - 1 and ``tick``,
-        since a step holds while a jitter puts each tick's events somewhere else."""
+        shaking platform its place must then be found twice, from other events (AGREE_US
+        apart), since a step holds while a jitter puts each tick's events elsewhere."""
         x, y, stars_px = x[-MATCH_EVENTS:], y[-MATCH_EVENTS:], stars_px[:MATCH_STARS]
         nb = 2 * int(np.ceil(self.search_px / MATCH_BIN_PX))
         if self._hist is None or self._hist.shape[0] != nb:
@@ -133,19 +146,22 @@ class StepWatch:
             self.candidates.add(t_us, float(np.hypot(dx, dy)))
         min_move_px = max(min_move_px, self.candidates.least_step_px(t_us))
         if stars < need or float(np.hypot(dx, dy)) < min_move_px or events < 1.5 * here:
-            if self.weak_ticks > 200:  # long lost: forget the past average
-                self.assigned_avg *= 0.5
+            if self.silent_us > 2_000_000:  # long lost: forget the past rate
+                self.assigned_rate *= 0.5
             return None
         if field_px is not None and self.candidates.recent(t_us).size >= CONFIRM_LOOKS:
             place, seen = field_px + np.array([dx, dy]), self._pending
-            self._pending = (tick, place)
-            if seen is None or seen[0] != tick - 1 or np.hypot(*(place - seen[1])) > AGREE_PX:
+            dt = t_us - seen[0] if seen is not None else AGREE_US[1] + 1
+            agree = dt <= AGREE_US[1] and np.hypot(*(place - seen[1])) <= AGREE_PX
+            if not agree:
+                self._pending = (t_us, place)
+            if not agree or dt < AGREE_US[0]:
                 return None
-        self.weak_ticks = self.burst_ticks = 0
+        self.silent_us, self.burst_until_us = 0, -1
         self._pending = None
         return Jump(np.array([dx, dy]), events)
 
     @property
     def watching(self) -> bool:
         """Whether a step may be under way (no new stars then)."""
-        return bool(self.weak_ticks or self.burst_ticks)
+        return bool(self.silent_us) or self._last_t_us <= self.burst_until_us

@@ -85,3 +85,21 @@ def test_the_can_graph_gives_the_metrics_of_the_direct_graph(repo, tmp_path):
     for key in ("sigma_x_arcsec", "sigma_y_arcsec", "rms_radial_arcsec"):
         assert can[key] < 10.0 and 0.33 < can[key] / direct[key] < 3.0, key
     assert can["saturated_fraction"] == 0.0
+
+
+def test_a_stabilised_field_on_the_fast_loop_fakes_no_steps(repo, tmp_path):
+    """At 500 Hz the tracker's ticks are 2 ms and a stabilised field fires few events: a
+    few quiet ticks are chance, not the stars gone silent after a step (judged on ticks,
+    this run found a 5 px step at 1.14 s from 16 events)."""
+    out = tmp_path / "run"
+    sets = ["stage=flexure", "loop_hz=500", "window_ms=200", "dither_um=0.7", "dither_hz=5",
+            "trajectory=square", "duration_s=2.5"]  # fmt: skip
+    args = CLI + ["run", str(repo / "graphs/sim-closed-loop-v2.yaml"), "--seed", "2"]
+    for s in sets:
+        args += ["--set", s]
+    result = subprocess.run(args + ["--out", str(out), "--quiet"], capture_output=True,
+                            text=True, timeout=300)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["tracker_jumps"] == 0
+    assert m["sigma_x_arcsec"] < 3.0 and m["sigma_y_arcsec"] < 3.0
