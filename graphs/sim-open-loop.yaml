@@ -20,9 +20,10 @@ blocks:
   - {name: hot_pixels, type: HotPixelFilter}
   - {name: median, type: MedianFilter}
   - {name: detector, type: StarDetector}
-  # the simulated sensor's faint-star event centroids lag the stars by about 35 ms (its
-  # photoreceptor is slow in the dark): a ground calibration, see docs/perception.md
-  - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  # the estimates trail a slow drift by 42 ms on the simulated sensor (its photoreceptor is
+  # slow in the dark): a ground calibration, `ultrafine calibrate latency` on square runs of
+  # other seeds (docs/perception.md#latency-calibration)
+  - {name: tracker, type: StarTracker, params: {latency_ms: 42.0, origin_after_s: 0.5}}
   - {name: kalman, type: TranslationKalmanFilter}
   # 10 Hz + Kalman filter recovers the low-frequency motion (paper 4.3): scored without jitter
   - {name: evaluation, type: OpenLoopEvaluation, params: {truth_kind: nominal, skip_s: 0.5}}

@@ -103,9 +103,9 @@ SWEEPS = (
             ),
             Line(
                 "sweep_lag",
-                "compensated (tracker latency_ms 35)",
+                "compensated (tracker latency_ms 42)",
                 "camera.tau_max_us",
-                (("tracker.latency_ms", 35.0),),
+                (("tracker.latency_ms", 42.0),),
             ),
         ),
         "rmse_arcsec",
@@ -114,7 +114,8 @@ SWEEPS = (
         logx=True,
         note="Circle trajectory (25 arcsec/s, turning), noise 1e-9. A dark pixel's slow "
         "photoreceptor makes faint stars' events trail the star; the tracker's "
-        "latency_ms (35 ms, a ground calibration) shifts the estimate's time to match. "
+        "latency_ms (42 ms at the default tau_max_us, a ground calibration: ultrafine "
+        "calibrate latency) shifts the estimate's time to match. "
         "A constant lag along a straight line cancels in the translation from the map origin "
         "(both are lagged alike); on a turning track it does not.",
     ),

@@ -211,7 +211,7 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
                     "camera.tau_max_us": (2000.0, 50000.0)
                     if q
                     else (2000.0, 10000.0, 50000.0, 100000.0),
-                    "tracker.latency_ms": (0.0, 35.0),
+                    "tracker.latency_ms": (0.0, 42.0),
                 }
             ),
             n(3),

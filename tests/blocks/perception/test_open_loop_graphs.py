@@ -30,10 +30,9 @@ def run(repo, tmp_path, graph, *sets):
     return json.loads((out / "metrics.json").read_text()), out
 
 
-def test_ten_hz_with_kalman_filter_tracks_the_circle(repo, tmp_path):
-    m, out = run(
-        repo, tmp_path, "sim-open-loop.yaml", "trajectory=circle", "noise=1e-8", "duration_s=6"
-    )
+@pytest.mark.parametrize("graph", ["sim-open-loop.yaml", "sim-open-loop-v2.yaml"])
+def test_ten_hz_estimates_track_the_circle(repo, tmp_path, graph):
+    m, out = run(repo, tmp_path, graph, "trajectory=circle", "noise=1e-8", "duration_s=6")
     assert KEYS <= set(m)
     assert m["batches"] == 54 and m["tracked_fraction"] == 1.0  # windows ending after 0.5 s
     assert m["rmse_arcsec"] < 2.0  # the full-length target is 1 arcsec (docs/results-open-loop.md)
@@ -49,7 +48,9 @@ def test_high_frequency_mode_tracks_the_1e6_jitter(repo, tmp_path):
     assert m["rmse_arcsec"] < 10.0  # the jitter itself is 84 arcsec per axis
 
 
-@pytest.mark.parametrize("graph", ["sim-open-loop.yaml", "sim-high-frequency.yaml"])
+@pytest.mark.parametrize(
+    "graph", ["sim-open-loop.yaml", "sim-open-loop-v2.yaml", "sim-high-frequency.yaml"]
+)
 def test_graphs_validate_with_the_shared_vars(repo, graph):
     for sets in (["trajectory=square", "noise=1e-9"], ["trajectory=linear", "noise=0"]):
         args = CLI + ["check", str(repo / "graphs" / graph)]

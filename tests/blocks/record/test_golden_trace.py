@@ -70,11 +70,13 @@ def test_replayed_detector_output_reproduces_the_tracker_output_exactly(tmp_path
 def test_a_changed_input_changes_the_trace(tmp_path, recorded):
     """The comparison can fail: a tracker with other parameters gives other bytes."""
     graph, recording = recorded
-    graph.blocks["tracker"].params["latency_ms"] = 30.0
+    params = graph.blocks["tracker"].params
+    latency_ms = params["latency_ms"]
+    params["latency_ms"] = latency_ms - 5.0
     try:
         replayed = _replay(tmp_path, graph, recording)
     finally:
-        graph.blocks["tracker"].params["latency_ms"] = 35.0
+        params["latency_ms"] = latency_ms
     assert _trace(replayed, "tracker.estimate") != _trace(recording, "tracker.estimate")
 
 
