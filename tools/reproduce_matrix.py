@@ -51,6 +51,7 @@ class Experiment:
     rows_file: str = ""
     columns: tuple[str, ...] = ()
     kind: str = "graph"  # "graph" or "pipeline"
+    seed0: int = SEED0  # the first seed (seeds seed0 .. seed0 + seeds - 1)
 
 
 def _grid(**axes: tuple[Any, ...]) -> tuple[dict[str, Any], ...]:
@@ -92,6 +93,16 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             keep=({"trajectory": "circle", "noise": 1e-6},),
             rows_file="trajectory.csv",
             columns=TRAJECTORY_ROWS,
+        ),
+        Experiment(
+            "seeds_open",
+            "10 Hz open loop + Kalman filter at 1e-8, seeds 11-20 (none calibrated on)",
+            "sim-open-loop.yaml",
+            _grid(trajectory=traj),
+            n(10),
+            6.0 if q else 20.0,
+            base={"noise": 1e-8},
+            seed0=11,
         ),
         Experiment(
             "closed_stepper10",
@@ -231,7 +242,7 @@ def make_tasks(exps: list[Experiment]) -> list[dict[str, Any]]:
     tasks = []
     for exp in exps:
         for point in exp.points:
-            for seed in range(SEED0, SEED0 + exp.seeds):
+            for seed in range(exp.seed0, exp.seed0 + exp.seeds):
                 sets = {**exp.base, **point}
                 duration = float(sets.pop("duration_s", exp.duration_s))
                 if exp.kind == "graph":
@@ -246,7 +257,9 @@ def make_tasks(exps: list[Experiment]) -> list[dict[str, Any]]:
                         "sets": sets,
                         "seed": seed,
                         "duration_s": duration,
-                        "rows_file": exp.rows_file if point in exp.keep and seed == SEED0 else "",
+                        "rows_file": exp.rows_file
+                        if point in exp.keep and seed == exp.seed0
+                        else "",
                         "columns": list(exp.columns),
                         # the keys result_runs.failed_result copies into a failed result
                         "mode": exp.key,

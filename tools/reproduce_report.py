@@ -118,6 +118,28 @@ def _open_loop(cells: Cells, prefix: str, figs: dict[str, str | None]) -> list[s
     return lines
 
 
+def _seeds(cells: Cells) -> list[str]:
+    """The spread over seeds of the 10 Hz open loop at 1e-8 (issue 16: worst at most 1)."""
+    if not cells.of("seeds_open"):
+        return []
+    lines = [
+        "10 Hz + Kalman filter at 1e-8 over seeds 11-20 (the latency was calibrated on seeds "
+        "1-5): RMSE (arcsec, radial), the target at most 1 on every seed.",
+        "",
+        "| trajectory | seeds | mean | worst | best | each seed |",
+        "| --- | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for traj in TRAJECTORIES:
+        c = cells.find("seeds_open", trajectory=traj)
+        v = [] if c is None else c.values.get("rmse_arcsec", [])
+        if not v:
+            continue
+        each = " ".join(f"{x:.2f}" for x in v)
+        lines.append(f"| {traj} | {len(v)} | {sum(v) / len(v):.3f} | {max(v):.3f} | "
+                     f"{min(v):.3f} | {each} |")  # fmt: skip
+    return lines + [""]
+
+
 def _table4(cells: Cells, exp: str, title: str) -> list[str]:
     if not cells.of(exp):
         return []
@@ -219,7 +241,7 @@ def render(cells: Cells, meta: dict[str, Any], out_dir: Path, prefix: str = "") 
         "fig10": reproduce_figures.tracking_insets(cells, out_dir),
         "fig9": reproduce_figures.high_frequency(cells, out_dir),
     }
-    lines = _header(meta) + summary(cells) + _open_loop(cells, prefix, figs)
+    lines = _header(meta) + summary(cells) + _open_loop(cells, prefix, figs) + _seeds(cells)
     lines += [
         "## Closed loop (paper Table 4 and Fig. 12)",
         "",
