@@ -316,7 +316,7 @@ class TrackerCore:
         if back_us == 0:
             x, y, _ = self.ons.since(self.ctr, t_us - 10_000)
         else:
-            x, y, _ = self.free.since(self.ctr, t_us - back_us, on_only=False)
+            x, y, _ = self.free.since(self.ctr, t_us - back_us, on_only=True)
         if x.size < 8:
             return False
         idx = np.flatnonzero(confirmed)
