@@ -10,7 +10,7 @@ vars:
   events: {default: null, required: true, doc: "event file to play (Prophesee RAW EVT 3.0/2.0, ...)"}
   truth: {default: null, doc: "ground-truth CSV t_us,x_px,y_px (empty: none)"}
   window_ms: {default: 10.0, doc: "how often an estimate is made (ms): the tracker works per event, the window only sets the output rate"}
-  latency_ms: {default: 0.0, min: 0, doc: "sensor latency calibration (our simulator: 35 ms)"}
+  latency_ms: {default: 0.0, min: 0, doc: "sensor latency calibration (our simulator: 42 ms; ultrafine calibrate latency measures it)"}
   start_s: {default: null, doc: "play from this file time (s)"}
   end_s: {default: null, doc: "stop at this file time (s)"}
   skip_s: {default: 0.5, min: 0, doc: "start-up time not scored (graph time from the file's start)"}
