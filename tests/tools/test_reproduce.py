@@ -164,3 +164,17 @@ def test_cli_verb_and_bad_arguments():
     bad = subprocess.run([*cmd, "--only", "nope"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "unknown experiment(s) nope" in bad.stderr
     assert main(["--jobs", "0"]) == 2
+
+
+def test_the_seeds_experiment_runs_seeds_11_to_20_and_reports_each():
+    (seeds,) = [e for e in experiments(False) if e.key == "seeds_open"]
+    tasks = make_tasks([seeds])
+    assert sorted({t["seed"] for t in tasks}) == list(range(11, 21))
+    assert {t["trajectory"] for t in tasks} == {"linear", "square", "circle"}
+    from ultrafine.tools.reproduce_report import _seeds
+
+    results = [{"experiment": "seeds_open", "point": {"trajectory": "square"}, "seed": s,
+                "status": "ok", "metrics": {"rmse_arcsec": 0.5 + 0.01 * s}}
+               for s in range(11, 21)]  # fmt: skip
+    (row,) = [line for line in _seeds(Cells(results)) if line.startswith("| square")]
+    assert "| 10 | 0.655 | 0.700 | 0.610 |" in row and row.endswith("0.69 0.70 |")
