@@ -306,8 +306,9 @@ class TrackerCore:
     # -- attitude steps -------------------------------------------------------------------
     def _check_jump(self, assigned: int, confirmed: np.ndarray, t_us: int) -> bool:
         """An attitude step (``event_steps.py``): the filter restarts where the field went,
-        its velocity kept (a step's motion is over; a harmonic's goes on) and its position
-        open; for GHOST_US the old place's events are ignored."""
+        its velocity and the velocity's variance kept (a step's motion is over; a
+        harmonic's goes on) and its position open; for GHOST_US the old place's events are
+        ignored."""
         tracking = self.origin_t_us is not None and bool(confirmed.any())
         back_us = self.steps.look(self.ticks, int(self.ctr[k.N_FREE]), assigned, tracking,
                                   t_us, self._span_us)  # fmt: skip
@@ -328,9 +329,11 @@ class TrackerCore:
             return False
         self.kf[k.GX], self.kf[k.GY] = self.kf[k.TX], self.kf[k.TY]
         self.kf[k.G_UNTIL] = t_us + GHOST_US
-        v = self.kf[[k.VX, k.VY]].copy()
+        # the velocity is kept, and how well it is known: opened up, it took in the step's
+        # own late events and carried the estimate off by a pixel 50-300 ms later
+        v, p11 = self.kf[[k.VX, k.VY]].copy(), self.kf[k.P11]
         self._restart_filter(self.kf[[k.TX, k.TY]] + jump.t, 1.0, t_us)
-        self.kf[k.VX], self.kf[k.VY] = v
+        self.kf[k.VX], self.kf[k.VY], self.kf[k.P11] = v[0], v[1], p11
         self._clear_free()
         self.jumps += 1
         return True

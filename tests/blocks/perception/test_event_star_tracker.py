@@ -240,7 +240,7 @@ def test_a_long_window_is_worked_through_as_short_ticks():
 def test_the_stage_motion_is_taken_out_of_the_events():
     """A closed loop: the stage jumps 4 px every 100 ms under a drifting field. Fed the
     stage's reports, the tracker follows the field's own drift (no steps found, its velocity)
-    and reports the image where it is; without them every stage move looks like a step."""
+    and reports the image where it is; without them the stage's moves look like steps."""
     rng = np.random.default_rng(11)
     stars = sky(rng, 12)
     pitch_um = 4.86
@@ -276,5 +276,7 @@ def test_the_stage_motion_is_taken_out_of_the_events():
     assert m["block_jumps"] == 0 and n >= 80
     assert np.sqrt((err**2).sum(axis=1).mean()) < 0.3
     assert states[-1].vx_px_s == pytest.approx(30, abs=5)
-    _, m_blind = results[False]
-    assert m_blind["block_jumps"] >= 5
+    blind, m_blind = results[False]
+    err_blind, _ = errors(blind, image)
+    # blind, the stage's moves look like steps (several taken) and the image is lost by pixels
+    assert m_blind["block_jumps"] >= 2 and np.sqrt((err_blind**2).sum(axis=1).mean()) > 1.0
