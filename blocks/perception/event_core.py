@@ -122,7 +122,6 @@ class TrackerCore:
         if shx is None:
             shx = shy = self._no_shift(n)
         span = max(t_end_us - self.last_t, 1)
-        self._span_us = span
         # a flash lights the whole sensor at once: its events are counted, not used
         flash = self.ticks > 10 and n > 20 * self.event_rate * span + 200
         if not flash:
@@ -155,7 +154,7 @@ class TrackerCore:
         assigned = int(self.ctr[k.N_ASSIGNED])
         jumped = False
         if not flash:
-            jumped = self._check_jump(assigned, confirmed, t_end_us)
+            jumped = self._check_jump(assigned, confirmed, t_end_us, span)
             # no new stars while the map's stars are silent: after a step, stars born where
             # the field went would anchor the map there, at the old translation
             ghosts = t_end_us < self.kf[k.G_UNTIL]  # the old place's events are no new stars
@@ -304,14 +303,14 @@ class TrackerCore:
         return self._zeros[:n]
 
     # -- attitude steps -------------------------------------------------------------------
-    def _check_jump(self, assigned: int, confirmed: np.ndarray, t_us: int) -> bool:
+    def _check_jump(self, assigned: int, confirmed: np.ndarray, t_us: int, span_us: int) -> bool:
         """An attitude step (``event_steps.py``): the filter restarts where the field went,
         its velocity and the velocity's variance kept (a step's motion is over; a
         harmonic's goes on) and its position open; for GHOST_US the old place's events are
         ignored."""
         tracking = self.origin_t_us is not None and bool(confirmed.any())
         back_us = self.steps.look(self.ticks, int(self.ctr[k.N_FREE]), assigned, tracking,
-                                  t_us, self._span_us)  # fmt: skip
+                                  t_us, span_us)  # fmt: skip
         if back_us is None or self.stage_moved:
             return False
         if back_us == 0:

@@ -30,9 +30,8 @@ RATE_TAU_US = 100_000  # the stars' usual event rate is a running mean over this
 # A step is rare; a platform shaking by pixels (jitter redrawn every few ms) offers a
 # candidate every few ticks. Within SHAKE_US of the newest: CONFIRM_LOOKS candidates make a
 # burst's step need two looks AGREE_US apart (other ON events) that agree within AGREE_PX;
-# SHAKE_LOOKS make the
-# least step SHAKE_MARGIN times their 90th percentile size (a jitter of 2 px per axis:
-# about 10 px, which its candidates pass about once a minute).
+# SHAKE_LOOKS make the least step SHAKE_MARGIN times their 90th percentile size (a jitter
+# of 2 px per axis: about 10 px, which its candidates pass about once a minute).
 SHAKE_US = 1_000_000
 CONFIRM_LOOKS, SHAKE_LOOKS = 3, 10
 SHAKE_MARGIN = 1.75
@@ -149,17 +148,23 @@ class StepWatch:
             if self.silent_us > 2_000_000:  # long lost: forget the past rate
                 self.assigned_rate *= 0.5
             return None
-        if field_px is not None and self.candidates.recent(t_us).size >= CONFIRM_LOOKS:
-            place, seen = field_px + np.array([dx, dy]), self._pending
-            dt = t_us - seen[0] if seen is not None else AGREE_US[1] + 1
-            agree = dt <= AGREE_US[1] and np.hypot(*(place - seen[1])) <= AGREE_PX
-            if not agree:
-                self._pending = (t_us, place)
-            if not agree or dt < AGREE_US[0]:
-                return None
+        shaking = self.candidates.recent(t_us).size >= CONFIRM_LOOKS
+        if field_px is not None and shaking and not self._seen_twice(t_us, field_px + [dx, dy]):
+            return None
         self.silent_us, self.burst_until_us = 0, -1
         self._pending = None
         return Jump(np.array([dx, dy]), events)
+
+    def _seen_twice(self, t_us: int, place: np.ndarray) -> bool:
+        """Whether ``place`` was found by a look AGREE_US before, within AGREE_PX (a look
+        sooner saw the same ON events: the place waits for a later one); a place not seen
+        before waits for its second look."""
+        seen = self._pending
+        if seen is not None and t_us - seen[0] <= AGREE_US[1]:
+            if np.hypot(*(place - seen[1])) <= AGREE_PX:
+                return t_us - seen[0] >= AGREE_US[0]
+        self._pending = (t_us, place)
+        return False
 
     @property
     def watching(self) -> bool:
