@@ -151,7 +151,7 @@ class PointingPid(Block):
         self.last_y: np.ndarray | None = None
         self.last_t_us: int | None = None
         self.seq = 0
-        self.saturated = self.commands = self.stale = 0
+        self.saturated = self.commands = self.stale = self.clamped = 0
 
     @on(estimate)
     def control(self, s: FilterState) -> None:
@@ -230,6 +230,12 @@ class PointingPid(Block):
         if self.dither_um > 0:
             phase = 2 * math.pi * self.dither_hz * now_us / 1e6
             target_um = target_um + self.dither_um * np.array([math.cos(phase), math.sin(phase)])
+        # what is added to a limited target (dither, harmonics) must not push the stage
+        # beyond its travel either: clamped, and counted in <name>_clamped_commands
+        inside = np.clip(target_um, -self.travel_um, self.travel_um)
+        if not np.array_equal(inside, target_um):
+            self.clamped += 1
+            target_um = inside
         self.seq += 1
         self.command.publish(
             StageCommand(
@@ -253,3 +259,4 @@ class PointingPid(Block):
             f"{self.name}_saturated_fraction",
             self.saturated / self.commands if self.commands else 0.0,
         )
+        self.metric(f"{self.name}_clamped_commands", self.clamped)

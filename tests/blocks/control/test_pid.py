@@ -45,6 +45,17 @@ def test_slew_and_travel_limits_with_anti_windup():
     assert h.metrics["block_saturated_fraction"] > 0.9
 
 
+def test_a_dither_at_the_end_of_travel_is_clamped_and_counted():
+    h = BlockHarness(PointingPid, {"kp": 1.0, "travel_um": 3.0, "dither_um": 1.0,
+                                   "dither_hz": 5.0})  # fmt: skip
+    for k in range(1, 11):  # the target sits at the travel limit; the dither circles it
+        h.feed("estimate", est(k * 100_000, 5.0, 0.0), at_us=k * 100_000 + 12_500 * (k % 4))
+    xs = [c.x_um for c in h.outputs["command"]]
+    assert max(xs) <= 3.0 and min(xs) < 3.0  # never beyond the travel, still dithering
+    h.stop()
+    assert 0 < h.metrics["block_clamped_commands"] <= len(xs)
+
+
 def test_velocity_feed_forward_and_holding_on_invalid_estimates():
     h = BlockHarness(PointingPid, {"kp": 1.0, "lead_ms": 100.0})
     h.feed("estimate", est(100_000, 0.0, 0.0, vx=10.0))
