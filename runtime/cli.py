@@ -142,13 +142,10 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    module = importlib.import_module(BENCHES[args.what])
-    return module.main(args.rest)
-
-
-def cmd_calibrate(args: argparse.Namespace) -> int:
-    module = importlib.import_module(CALIBRATIONS[args.what])
+def cmd_tool(args: argparse.Namespace) -> int:
+    """A verb whose tools are a table (bench, calibrate): the chosen tool's module's main,
+    given the rest of the command line."""
+    module = importlib.import_module(args.tools[args.what])
     return module.main(args.rest)
 
 
@@ -261,12 +258,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks: " + ", ".join(BENCHES))
     p.add_argument("what", choices=sorted(BENCHES))
     p.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own options")
-    p.set_defaults(fn=cmd_bench)
+    p.set_defaults(fn=cmd_tool, tools=BENCHES)
 
     p = sub.add_parser("calibrate", help="calibrations from runs: " + ", ".join(CALIBRATIONS))
     p.add_argument("what", choices=sorted(CALIBRATIONS))
     p.add_argument("rest", nargs=argparse.REMAINDER, help="the calibration's own options")
-    p.set_defaults(fn=cmd_calibrate)
+    p.set_defaults(fn=cmd_tool, tools=CALIBRATIONS)
 
     p = sub.add_parser(
         "reproduce",
