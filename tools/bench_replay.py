@@ -11,8 +11,11 @@ first event's window). Each window goes through
 * the reference (tools/reference_pipeline.py): a dense event frame, OpenCV median,
   connected components, nearest neighbour with RANSAC, a constant-velocity Kalman filter;
 
-timed per window with ``time.perf_counter_ns`` in the same process, interleaved, so both
-see the same machine. It prints each one's median and p99 per window and the ratios; with
+timed per window with ``time.perf_counter_ns`` in the same process, taking turns every
+BLOCK_WINDOWS windows (a second of data at 10 ms): both see the same machine within a second,
+and each runs with its own data in cache, as in a graph of its own (window by window, the
+reference's dense 1280 x 720 images pushed ours out and doubled our median). It prints
+each one's median and p99 per window and the ratios; with
 ``--truth`` (t_us,x_px,y_px in the file's time base) both RMSEs against the truth after
 removing a constant offset, and the fraction of windows with an estimate.
 """
@@ -36,6 +39,8 @@ from ultrafine.tools.perception_chain import ReplayChain
 from ultrafine.tools.reference_pipeline import ReferenceTracker
 from ultrafine.tools.replay_scores import SKIP_S, floor_rmse, score
 
+BLOCK_WINDOWS = 100  # the trackers take turns over this many windows
+
 
 def packets(path: str, window_ms: float):
     """The file's packets of ``window_ms``, as graphs/replay-open-loop.yaml's source plays
@@ -52,31 +57,37 @@ def packets(path: str, window_ms: float):
 
 
 def measure(path: str, window_ms: float) -> dict:
-    """Per-window times (ns) and estimates (t_us, x, y, valid) of ours and the reference."""
+    """Per-window times (ns) and estimates (t_us, x, y, valid) of ours and the reference,
+    the file played in turns of BLOCK_WINDOWS windows: each tracker runs a block, then the
+    other the same block (see the module's docstring)."""
     ours = ReplayChain(window_ms, {"origin_after_s": SKIP_S})
     ref = None
     out = {"ours_ns": [], "ref_ns": [], "ours": [], "ref": [], "events": []}
     clock = time.perf_counter_ns
     played = packets(path, window_ms)
-    while True:
-        try:
-            packet = next(played)
-        except StopIteration as end:
-            t_origin = end.value
-            break
-        ev = packet.events
-        ref = ref or ReferenceTracker(packet.width, packet.height)
-        a = clock()
-        est = ours.window(packet)
-        b = clock()
-        xy, valid = ref.window(ev["x"], ev["y"], packet.t_end_us)
-        c = clock()
-        out["ours_ns"].append(b - a)
-        out["ref_ns"].append(c - b)
-        out["ours"].append(est)
-        mid = (packet.t_start_us + packet.t_end_us) // 2
-        out["ref"].append((mid, xy[0], xy[1], valid))
-        out["events"].append(len(ev))
+    t_origin, done = 0, False
+    while not done:
+        block = []
+        while len(block) < BLOCK_WINDOWS:
+            try:
+                block.append(next(played))
+            except StopIteration as end:
+                t_origin, done = end.value, True
+                break
+        for packet in block:
+            a = clock()
+            est = ours.window(packet)
+            out["ours_ns"].append(clock() - a)
+            out["ours"].append(est)
+            out["events"].append(len(packet.events))
+        for packet in block:
+            ev = packet.events
+            ref = ref or ReferenceTracker(packet.width, packet.height)
+            a = clock()
+            xy, valid = ref.window(ev["x"], ev["y"], packet.t_end_us)
+            out["ref_ns"].append(clock() - a)
+            mid = (packet.t_start_us + packet.t_end_us) // 2
+            out["ref"].append((mid, xy[0], xy[1], valid))
     if not out["events"] or not sum(out["events"]):
         raise EventFileError(path, None, "no events in the file")
     out["t_origin_us"] = t_origin

@@ -1,5 +1,7 @@
 """The Batcher's compiled check of a packet: late events, time order and duplicates in one
-pass (numpy needs a dozen calls for it, which cost more than the pass on a 10 ms packet).
+pass (numpy needs a dozen calls for it, which cost more than the pass on a 10 ms packet);
+and a search of a record array's sorted time column without copying it (numpy's
+``searchsorted`` copies a strided column whole first).
 """
 
 from __future__ import annotations
@@ -35,3 +37,17 @@ def packet_drops(t, x, y, p, t_min, drop):
                 dup += 1
                 break
     return late, dup, True
+
+
+@njit(cache=True, nogil=True)
+def first_at_or_after(ts, value):
+    """The first index of sorted ``ts`` whose value is at least ``value`` (np.searchsorted,
+    left; on a strided column of a record array without copying it first)."""
+    lo, hi = 0, ts.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if ts[mid] < value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo

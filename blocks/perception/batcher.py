@@ -11,9 +11,12 @@ from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
 
 try:  # numba is a core dependency; the numpy path below keeps a broken install batching
-    from ultrafine.blocks.perception.batch_kernels import packet_drops
+    from ultrafine.blocks.perception.batch_kernels import first_at_or_after, packet_drops
 except ImportError:  # pragma: no cover - exercised by test_registry_optional's subprocess
     packet_drops = None
+
+    def first_at_or_after(ts: np.ndarray, value: int) -> int:
+        return int(np.searchsorted(ts, value))
 
 
 class Batcher(Block):
@@ -134,12 +137,13 @@ class Batcher(Block):
     def _emit_window(self, t_us: int) -> None:
         t1 = self._next_end
         t0 = max(t1 - self.window_us, 0)
-        t = self._buf["t"]
-        lo, hi = np.searchsorted(t, [t0, t1])
-        self._publish(self._buf[lo:hi], t0, t1, max(t_us, t1))
+        buf = self._buf
+        t = buf["t"]
+        lo, hi = first_at_or_after(t, t0), first_at_or_after(t, t1)
+        self._publish(buf[lo:hi], t0, t1, max(t_us, t1))
         self._win_start, self._next_end = t1, t1 + self.hop_us
         # drop what no later window needs
-        self._lo += int(np.searchsorted(t, self._next_end - self.window_us))
+        self._lo += first_at_or_after(t, self._next_end - self.window_us)
 
     def _emit_counted(self, pkt: EventPacket) -> None:
         n = self.window_events

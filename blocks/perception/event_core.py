@@ -27,9 +27,10 @@ import math
 import numpy as np
 
 from ultrafine.blocks.perception import event_kernels as k
+from ultrafine.blocks.perception import event_tick_kernels as tk
 from ultrafine.blocks.perception.event_map import CONFIRMED, PROBATION, StarMap
 from ultrafine.blocks.perception.event_rings import FreeRing, OnRing, pow2
-from ultrafine.blocks.perception.event_steps import StepWatch
+from ultrafine.blocks.perception.event_steps import MATCH_EVENTS, StepWatch
 
 VALID_US = 100_000  # an estimate is valid while min_stars stars were seen this recently
 DROP_US = 20_000
@@ -97,7 +98,8 @@ class TrackerCore:
         self.kf[k.R_RATE] = 0.002
         self._restart_filter(np.zeros(2), 1.0, 0)
         self.kf[k.R] = 1.0
-        self.ctr = np.zeros(9, np.int64)
+        self.ctr = np.zeros(10, np.int64)
+        self._q_top = s.q_max_px2_s3 / s.q_px2_s3  # the most process noise, in floors
         self.free_rate = 0.0  # free events per us, over the grid's memory
         self.event_rate = 0.0  # events per us, a running mean over ticks
         self.ticks = 0
@@ -105,7 +107,7 @@ class TrackerCore:
         self.origin_t_us = None
         self.origin_window_us = (0, 0)
         self._next_drop_us = 0
-        self.jumps = self.biased_ticks = 0
+        self.jumps = 0
         self.steps = StepWatch(s.search_px, s.min_stars, s.memory_ms)
         self.stage_px = np.zeros(2)  # the stage's image shift now (closed loop)
         # the stage moved within the sensor's lag: its own move, seen late by some pixels,
@@ -130,45 +132,33 @@ class TrackerCore:
         self.ticks += 1
         self.last_t = t_end_us
         self.free.ensure(self.ctr, n)
-        ctr = self.ctr
-        ctr[k.N_ASSIGNED] = ctr[k.N_FREE] = ctr[k.N_CAND] = ctr[k.N_UPDATES] = 0
         m = self.map
-        m.new_tick()
         memory_us = int(s.memory_ms * 1000)
         background = 9 * self.free_rate * memory_us / m.cells_on_sensor()
         spawn_min = max(12.0, background + 6.0 * math.sqrt(background))
-        if n:
-            k.process_events(
-                x, y, p, t, s.width, s.height, not flash, shx, shy,
-                self.hot, self.epoch_us,
-                self.hot_min, s.hot_ratio, self.kf, self.ctr,
-                *m.loop_arrays(),
-                *self.free.arrays(), m.cand, spawn_min, self.ons.x, self.ons.y, self.ons.t,
-            )  # fmt: skip
-        self._adapt_q()
-        self._predict_to(t_end_us)
-        self.free.expire(self.ctr, m.grid, t_end_us - memory_us)
+        confirmed, probation = tk.run_tick(
+            x, y, p, t, t_end_us, t_end_us - memory_us, s.width, s.height, not flash,
+            shx, shy, self.hot, self.epoch_us, self.hot_min, s.hot_ratio, self.kf, self.ctr,
+            *m.loop_arrays(), *self.free.arrays(), m.cand, spawn_min, self.ons.x, self.ons.y,
+            self.ons.t, self._q_top, BIAS_EVENTS)  # fmt: skip
         in_ring = int(self.ctr[k.FREE_HEAD] - self.ctr[k.FREE_TAIL])
         self.free_rate = in_ring / memory_us
-        confirmed = m.star_state == CONFIRMED
-        assigned = int(self.ctr[k.N_ASSIGNED])
         jumped = False
         if not flash:
-            jumped = self._check_jump(assigned, confirmed, t_end_us, span)
+            tracking = self.origin_t_us is not None and confirmed > 0
+            jumped = self._check_jump(int(self.ctr[k.N_ASSIGNED]), tracking, t_end_us, span)
             # no new stars while the map's stars are silent: after a step, stars born where
             # the field went would anchor the map there, at the old translation
             ghosts = t_end_us < self.kf[k.G_UNTIL]  # the old place's events are no new stars
-            if not jumped and not (self.steps.watching or ghosts):
-                self._spawn(background)
-            self._review(t_end_us, confirm=not self.steps.watching)
-        confirmed = m.star_state == CONFIRMED
-        seen = int(np.count_nonzero(confirmed & (m.star_tick > 0)))
-        recent = confirmed & (m.star_last >= t_end_us - max(3 * span, VALID_US))
-        valid = self.origin_t_us is not None and int(np.count_nonzero(recent)) >= s.min_stars
+            if not jumped and not (self.steps.watching or ghosts) and self.ctr[k.N_CAND]:
+                probation += self._spawn(background)
+            self._review(t_end_us, confirm=not self.steps.watching, on_probation=probation)
+        recent_us = t_end_us - max(3 * span, VALID_US)
+        seen, recent = tk.count_seen(m.star_state, m.star_tick, m.star_last, recent_us)
+        valid = self.origin_t_us is not None and recent >= s.min_stars
         kf = self.kf
-        cov = _cov4(kf)
-        return TickResult(t_end_us, bool(valid), kf[k.TX], kf[k.TY], kf[k.VX], kf[k.VY], cov,
-                          seen, m.used(), int(self.ctr[k.N_UPDATES]),
+        return TickResult(t_end_us, bool(valid), kf[k.TX], kf[k.TY], kf[k.VX], kf[k.VY],
+                          _cov4(kf), seen, m.used(), int(self.ctr[k.N_UPDATES]),
                           int(self.ctr[k.N_FREE]), jumped)  # fmt: skip
 
     # -- the filter ---------------------------------------------------------------------
@@ -177,50 +167,25 @@ class TrackerCore:
         kf[k.TX], kf[k.TY], kf[k.VX], kf[k.VY] = t_px[0], t_px[1], 0.0, 0.0
         kf[k.P00], kf[k.P01], kf[k.P11], kf[k.T_KF] = pos_var, 0.0, 100.0, t_us
 
-    def _adapt_q(self) -> None:
-        """The process noise follows the tick's mean innovation: events that fall on one
-        side of the prediction, all stars together, mean the field moves faster than the
-        model allows (a harmonic, a slew starting); unbiased ones let it relax to
-        ``q_px2_s3`` (a steady hold). One star's events come in bursts, so only the sum
-        over all stars and a whole tick is trusted. Not after a step, while the field
-        settles (its events are lopsided then, and the field holds)."""
-        n = int(self.ctr[k.N_UPDATES])
-        if self.kf[k.T_KF] < self.kf[k.G_UNTIL]:
-            self.kf[k.QS], self.biased_ticks = 1.0, 0
-            return
-        if n < 10:
-            return
-        c = self.map.star_state == CONFIRMED
-        d = self.map.star_sum[c, :2].sum(axis=0)
-        # about chi-square(2) / 2 when unbiased; the events counted at most BIAS_EVENTS, so
-        # that a long tick (more events) does not see a lag a short one would not
-        z = float(d @ d) / (2 * n * self.kf[k.R]) * min(BIAS_EVENTS / n, 1.0)
-        top = self.s.q_max_px2_s3 / self.s.q_px2_s3
-        self.biased_ticks = self.biased_ticks + 1 if z > 4.0 else 0
-        if self.biased_ticks >= 2:  # one biased tick is a burst of one star's events
-            self.kf[k.QS] = min(self.kf[k.QS] * 4.0, top)
-        elif z < 2.0:
-            self.kf[k.QS] = max(self.kf[k.QS] / 2.0, 1.0)
-
     @property
     def gate_px(self) -> float:
-        return float(np.sqrt(self.kf[k.GATE2]))
-
-    def _predict_to(self, t_us: int) -> None:
-        k.predict(self.kf, t_us)
+        return math.sqrt(self.kf[k.GATE2])
 
     # -- map upkeep -----------------------------------------------------------------------
-    def _spawn(self, background: float) -> None:
-        """Stars born where free events stand out of the background and their surroundings."""
+    def _spawn(self, background: float) -> int:
+        """Stars born where free events stand out of the background and their surroundings;
+        returns how many."""
         room = self.s.max_stars - self.map.used()
-        self.map.spawn(int(self.ctr[k.N_CAND]), room, self._on_sensor(), self.s.edge_margin_px,
-                       background, self.kf[k.T_KF])  # fmt: skip
+        return self.map.spawn(int(self.ctr[k.N_CAND]), room, self._on_sensor(),
+                              self.s.edge_margin_px, background, self.kf[k.T_KF])  # fmt: skip
 
-    def _review(self, t_us: int, confirm: bool) -> None:
-        """Probation stars move to their events' mean, and are confirmed after enough of
-        them; silent stars and stars off the sensor leave."""
+    def _review(self, t_us: int, confirm: bool, on_probation: int) -> None:
+        """Probation stars (``on_probation`` of them) move to their events' mean, and are
+        confirmed after enough of them; silent stars and stars off the sensor leave."""
         s, m = self.s, self.map
         m.refine(s.confirm_events)
+        if not on_probation:  # nothing to fit, confirm or take the origin from
+            return self._drop(t_us)
         probation = np.flatnonzero(m.star_state == PROBATION)
         fits = {int(j): m.fit(j, t_us) for j in probation[m.star_n[probation] >= 5]}
         for j, (pos, _vel, _w) in fits.items():
@@ -277,7 +242,7 @@ class TrackerCore:
     @property
     def event_spread_px(self) -> float:
         """RMS distance of a star's events from it, per axis (the measurement noise)."""
-        return float(np.sqrt(self.kf[k.R]))
+        return math.sqrt(self.kf[k.R])
 
     @property
     def outside_events(self) -> int:
@@ -295,7 +260,11 @@ class TrackerCore:
 
     def _on_sensor(self) -> np.ndarray:
         """The translation from map to sensor now: the field's, plus the stage's shift."""
-        return self.kf[[k.TX, k.TY]] + self.stage_px
+        return self._field_px() + self.stage_px
+
+    def _field_px(self) -> np.ndarray:
+        """The filter's translation now (a copy)."""
+        return self.kf[k.TX : k.TY + 1].copy()
 
     def _no_shift(self, n: int) -> np.ndarray:
         if self._zeros.size < n:
@@ -303,26 +272,25 @@ class TrackerCore:
         return self._zeros[:n]
 
     # -- attitude steps -------------------------------------------------------------------
-    def _check_jump(self, assigned: int, confirmed: np.ndarray, t_us: int, span_us: int) -> bool:
+    def _check_jump(self, assigned: int, tracking: bool, t_us: int, span_us: int) -> bool:
         """An attitude step (``event_steps.py``): the filter restarts where the field went,
         its velocity and the velocity's variance kept (a step's motion is over; a
         harmonic's goes on) and its position open; for GHOST_US the old place's events are
         ignored."""
-        tracking = self.origin_t_us is not None and bool(confirmed.any())
         back_us = self.steps.look(self.ticks, int(self.ctr[k.N_FREE]), assigned, tracking,
                                   t_us, span_us)  # fmt: skip
         if back_us is None or self.stage_moved:
             return False
         if back_us == 0:
-            x, y, _ = self.ons.since(self.ctr, t_us - 10_000)
+            x, y = self.ons.since(self.ctr, t_us - 10_000, MATCH_EVENTS)
         else:
-            x, y, _ = self.free.since(self.ctr, t_us - back_us, on_only=True)
+            x, y = self.free.since(self.ctr, t_us - back_us, on_only=True, most=MATCH_EVENTS)
         if x.size < 8:
             return False
-        idx = np.flatnonzero(confirmed)
+        idx = np.flatnonzero(self.map.star_state == CONFIRMED)
         idx = idx[np.argsort(-self.map.star_err_n[idx], kind="stable")]  # the busiest first
-        stars = self.map.star_m[idx] + self.kf[[k.TX, k.TY]]
-        field = self.kf[[k.TX, k.TY]] if back_us == 0 else None  # a burst: it may be jitter
+        stars = self.map.star_m[idx] + self._field_px()
+        field = self._field_px() if back_us == 0 else None  # a burst: it may be jitter
         jump = self.steps.vote(x, y, stars, max(2.0, 0.5 * self.gate_px), t_us, field)
         if jump is None:
             return False
@@ -331,7 +299,7 @@ class TrackerCore:
         # the velocity is kept, and how well it is known: opened up, it took in the step's
         # own late events and carried the estimate off by a pixel 50-300 ms later
         v, p11 = self.kf[[k.VX, k.VY]].copy(), self.kf[k.P11]
-        self._restart_filter(self.kf[[k.TX, k.TY]] + jump.t, 1.0, t_us)
+        self._restart_filter(self._field_px() + jump.t, 1.0, t_us)
         self.kf[k.VX], self.kf[k.VY], self.kf[k.P11] = v[0], v[1], p11
         self._clear_free()
         self.jumps += 1

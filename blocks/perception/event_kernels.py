@@ -19,12 +19,14 @@ import numpy as np
 from numba import njit
 
 CELL_PX = 4  # the grids' cell: a star's core fits in 3 x 3 cells
+PROBATION, CONFIRMED = 1, 2  # a map star's states (0: a free slot)
 # slots of the float state vector ``kf``: the filter's state (TX .. T_KF), its settings
 # (Q .. TAU) and, after a step, where the field was and until when its events are ignored
 TX, TY, VX, VY, P00, P01, P11, T_KF, Q, R, GATE2, MARGIN, R_RATE, QS, TAU = range(15)
 GX, GY, G_UNTIL = range(15, 18)
 # slots of the integer counters ``ctr``
 N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD, N_OUTSIDE = range(9)
+N_BIASED = 9  # ticks in a row whose innovations were biased (event_tick_kernels.adapt_q)
 _NB_DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
 _NB_DY = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
 
@@ -61,14 +63,17 @@ def process_events(
     """Process the events (in time order); ``update`` False (a flash) only counts them.
     The filter's translation is the field's own: an event's position less the stage's
     shift, ``(x - shx, y - shy)``, is where the field alone would have put it."""
-    cap = ring_t.shape[0]
+    ring_mask = ring_t.shape[0] - 1  # a power of two
+    e, e_end = np.int64(0), np.int64(-1)  # the epoch of the events, until e_end (no division)
     for i in range(xs.shape[0]):
         x, y, t = np.int64(xs[i]), np.int64(ys[i]), np.int64(ts[i])
         if x >= width or y >= height:  # off the sensor the stream declares: counted only
             ctr[N_OUTSIDE] += 1
             continue
         pix = y * width + x
-        e = t // epoch_us
+        if t >= e_end or t < e_end - epoch_us:
+            e = t // epoch_us
+            e_end = (e + 1) * epoch_us
         # hot pixels: counts over two epochs; a pixel is hot when it fires far more often
         # than its busiest neighbour (a star lights several pixels together)
         word = np.int64(hot[pix])
@@ -152,7 +157,7 @@ def process_events(
         grid[cell, 1] += ox
         grid[cell, 2] += oy
         head = ctr[FREE_HEAD]
-        j = head % cap
+        j = head & ring_mask
         ring_cell[j], ring_dx[j], ring_dy[j] = cell, ox, oy
         ring_x[j], ring_y[j], ring_p[j], ring_t[j] = round(fx), round(fy), ps[i], t
         ctr[FREE_HEAD] = head + 1
@@ -212,10 +217,10 @@ def _update(kf, dx, dy):
 @njit(cache=True, nogil=True)
 def expire_free(before_us, ctr, grid, ring_cell, ring_dx, ring_dy, ring_t):
     """Free events older than ``before_us`` leave the grid (the ring is in time order)."""
-    cap = ring_t.shape[0]
+    ring_mask = ring_t.shape[0] - 1  # a power of two
     tail, head = ctr[FREE_TAIL], ctr[FREE_HEAD]
     while tail < head:
-        j = tail % cap
+        j = tail & ring_mask
         if ring_t[j] >= before_us:
             break
         c = ring_cell[j]
@@ -305,13 +310,17 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
     offset. Returns (dx, dy, events behind it, stars with at least 2 of them, events
     within ``radius_px`` of the stars where they are: the offset 0)."""
     nb = hist.shape[0]
+    inv_bin = 1.0 / bin_px  # exact for the power-of-two bins used: the same bins as dividing
+    r2 = radius_px * radius_px
+    here = 0
     for i in range(ex.shape[0]):
         for j in range(sx.shape[0]):
             dx, dy = ex[i] - sx[j], ey[i] - sy[j]
             if -search_px <= dx < search_px and -search_px <= dy < search_px:
-                bx = min(int((dx + search_px) / bin_px), nb - 1)
-                by = min(int((dy + search_px) / bin_px), nb - 1)
+                bx = min(int((dx + search_px) * inv_bin), nb - 1)
+                by = min(int((dy + search_px) * inv_bin), nb - 1)
                 hist[by, bx] += 1
+                here += dx * dx + dy * dy <= r2
     best, bx0, by0 = 0, 0, 0
     for by in range(nb):
         for bx in range(nb):
@@ -320,8 +329,7 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
             hist[by, bx] = 0
     cx = (bx0 + 0.5) * bin_px - search_px
     cy = (by0 + 0.5) * bin_px - search_px
-    r2 = radius_px * radius_px
-    n, mx, my, stars, here = 0, 0.0, 0.0, 0, 0
+    n, mx, my, stars = 0, 0.0, 0.0, 0
     for j in range(sx.shape[0]):
         mine = 0
         for i in range(ex.shape[0]):
@@ -330,8 +338,6 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
                 mine += 1
                 mx += dx
                 my += dy
-            hx, hy = ex[i] - sx[j], ey[i] - sy[j]
-            here += hx * hx + hy * hy <= r2
         n += mine
         stars += mine >= 2
     if n == 0:
@@ -341,10 +347,10 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
 
 @njit(cache=True, nogil=True)
 def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n, star_m0,
-                 star_m, star_marked, prior, moved):  # fmt: skip
+                 star_m, star_marked, prior, star_cell, gate, mask_x, mask_y, grid_w):  # fmt: skip
     """The confirmed stars' map positions from this tick's innovations (see
-    ``TrackerCore._refine``); writes the stars that moved over half a pixel from where their
-    cells were marked to ``moved``, returns how many."""
+    ``StarMap.refine``); a star that moved over half a pixel from where its cells were
+    marked has them marked again. Returns how many did."""
     n_all = n_ref = 0.0
     dx_all = dy_all = dx_ref = dy_ref = 0.0
     seen = 0
@@ -375,20 +381,30 @@ def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n
             star_m[j, 1] = star_m0[j, 1] + star_err[j, 1] / (star_err_n[j] + prior)
             if max(abs(star_m[j, 0] - star_marked[j, 0]),
                    abs(star_m[j, 1] - star_marked[j, 1])) > 0.5:  # fmt: skip
-                moved[k] = j
+                mark_star(star_cell, j, star_marked[j, 0], star_marked[j, 1], gate, mask_x,
+                          mask_y, grid_w, False)  # fmt: skip
+                star_marked[j, 0], star_marked[j, 1] = star_m[j, 0], star_m[j, 1]
+                mark_star(star_cell, j, star_m[j, 0], star_m[j, 1], gate, mask_x, mask_y,
+                          grid_w, True)  # fmt: skip
                 k += 1
     return k
 
 
 @njit(cache=True, nogil=True)
-def first_at_or_after(ts, value):
-    """The first index of sorted ``ts`` whose value is at least ``value`` (np.searchsorted,
-    left; on a strided column of a record array without copying it first)."""
-    lo, hi = 0, ts.shape[0]
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if ts[mid] < value:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
+def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only, out_x, out_y):
+    """The newest events of a ring (a power of two long; live between counters ``tail`` and
+    ``head``, in time order) since ``since_us``, ON events only if ``on_only``: written to
+    the end of ``out_x``, ``out_y`` (as many as they hold) in time order. Returns the index
+    of the first one written."""
+    mask = ring_t.shape[0] - 1
+    i = out_x.shape[0]
+    j = head - 1
+    while j >= tail and i > 0:
+        r = j & mask
+        if ring_t[r] < since_us:
+            break
+        if not on_only or ring_p[r] > 0:
+            i -= 1
+            out_x[i], out_y[i] = ring_x[r], ring_y[r]
+        j -= 1
+    return i

@@ -13,10 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from ultrafine.blocks.perception import event_kernels as k
+from ultrafine.blocks.perception import event_tick_kernels as tk
 from ultrafine.blocks.perception.event_rings import pow2
 
 MAX_STARS = 64
-PROBATION, CONFIRMED = 1, 2
+PROBATION, CONFIRMED = k.PROBATION, k.CONFIRMED
 
 
 class StarMap:
@@ -51,13 +52,6 @@ class StarMap:
                 self.star_last, self.star_tick, self.star_t0,
                 self.grid, self.mask_x, self.mask_y, self.grid_w)  # fmt: skip
 
-    def new_tick(self) -> None:
-        """Clear what each tick counts afresh: events per star, confirmed stars' sums."""
-        self.star_tick[:] = 0
-        confirmed = self.star_state == CONFIRMED
-        self.star_sum[confirmed] = 0.0
-        self.star_n[confirmed] = 0
-
     def used(self) -> int:
         """Stars in the map (on probation or confirmed)."""
         return int(np.count_nonzero(self.star_state))
@@ -67,11 +61,12 @@ class StarMap:
 
     # -- stars in and out -----------------------------------------------------------------
     def spawn(self, n_cand: int, room: int, to_sensor: np.ndarray, margin_px: float,
-              background: float, t_us: float) -> None:  # fmt: skip
+              background: float, t_us: float) -> int:  # fmt: skip
         """Stars born (on probation, at ``t_us``) where free events stand out of the
-        background and their surroundings; ``to_sensor``: map to sensor translation now."""
+        background and their surroundings; ``to_sensor``: map to sensor translation now.
+        Returns how many."""
         if n_cand == 0 or room <= 0:
-            return
+            return 0
         out = np.zeros((min(room, 16), 2))
         sep2 = (2 * self.gate_px + k.CELL_PX) ** 2
         born = k.choose_births(self.cand, n_cand, self.grid, self.mask_x, self.mask_y,
@@ -83,6 +78,7 @@ class StarMap:
             self.star_sum[j], self.star_n[j], self.star_last[j] = 0.0, 0, t_us
             self.star_t0[j] = t_us
             self.mark(j)
+        return born
 
     def confirm(self, ready: np.ndarray) -> None:
         """Stars on probation that steer the filter from now on."""
@@ -98,15 +94,10 @@ class StarMap:
 
     def drop(self, t_us: int, to_sensor: np.ndarray, silent_us: int) -> None:
         """Stars silent for ``silent_us`` or off the sensor leave the map."""
-        used = np.flatnonzero(self.star_state > 0)
-        on = self.star_m[used] + to_sensor
-        g = self.gate_px
-        off = (on[:, 0] < -g) | (on[:, 0] > self.width - 1 + g) | (on[:, 1] < -g)
-        off |= on[:, 1] > self.height - 1 + g
-        silent = self.star_last[used] < t_us - silent_us
-        for j in used[off | silent]:
-            self.unmark(j)
-            self.star_state[j], self.star_anchor[j] = 0, False
+        tk.drop_stars(t_us, silent_us, float(to_sensor[0]), float(to_sensor[1]), self.gate_px,
+                      self.width, self.height, self.star_state, self.star_m, self.star_last,
+                      self.star_anchor, self.star_cell, self.star_marked, self.mask_x,
+                      self.mask_y, self.grid_w)  # fmt: skip
 
     # -- positions --------------------------------------------------------------------------
     def fit(self, j: int, t_us: int) -> tuple[np.ndarray, np.ndarray, float]:
@@ -134,13 +125,10 @@ class StarMap:
         seen): what one star keeps showing that the anchors do not is its own map error (a
         star confirmed after 20 events is known to a quarter pixel), while the anchors' mean,
         and so the origin, stays put. Without anchors in view, all stars are the reference."""
-        moved = np.empty(MAX_STARS, np.int64)
-        n = k.refine_stars(self.star_state, self.star_n, self.star_sum, self.star_anchor,
-                           self.star_err, self.star_err_n, self.star_m0, self.star_m,
-                           self.star_marked, float(confirm_events), moved)  # fmt: skip
-        for j in moved[:n]:
-            self.unmark(j)
-            self.mark(j)
+        k.refine_stars(self.star_state, self.star_n, self.star_sum, self.star_anchor,
+                       self.star_err, self.star_err_n, self.star_m0, self.star_m,
+                       self.star_marked, float(confirm_events), self.star_cell, self.gate_px,
+                       self.mask_x, self.mask_y, self.grid_w)  # fmt: skip
 
     def on_sensor(self, to_sensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The map stars on the sensor (``to_sensor``: the translation now), and which of

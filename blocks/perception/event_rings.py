@@ -54,25 +54,12 @@ class FreeRing:
         """Events older than ``before_us`` leave the grid (all of them: the largest int)."""
         k.expire_free(before_us, ctr, grid, self.cell, self.dx, self.dy, self.t)
 
-    def since(self, ctr: np.ndarray, since_us: int, on_only: bool):
-        """(x, y, t) of the free events since ``since_us``; ``on_only``: ON events, where
-        the stars are now (after a step, the pixels they left fire OFF events for tens
-        of ms)."""
+    def since(self, ctr: np.ndarray, since_us: int, on_only: bool, most: int):
+        """(x, y) of the free events since ``since_us``, the newest ``most`` at most, in time
+        order; ``on_only``: ON events, where the stars are now (after a step, the pixels
+        they left fire OFF events for tens of ms)."""
         tail, head = int(ctr[k.FREE_TAIL]), int(ctr[k.FREE_HEAD])
-        first = tail + int(np.searchsorted(self._times(tail, head), since_us))
-        idx = np.arange(first, head) % self.t.size
-        if on_only:
-            idx = idx[self.p[idx] > 0]
-        return self.x[idx], self.y[idx], self.t[idx]
-
-    def _times(self, tail: int, head: int) -> np.ndarray:
-        cap = self.t.size
-        a, b = tail % cap, head % cap
-        if head - tail == 0:
-            return self.t[:0]
-        if a < b:
-            return self.t[a:b]
-        return np.concatenate([self.t[a:], self.t[:b]])
+        return _newest(self.x, self.y, self.p, self.t, tail, head, since_us, on_only, most)
 
 
 class OnRing:
@@ -84,11 +71,16 @@ class OnRing:
         self.y = np.zeros(ON_RING, np.int16)
         self.t = np.full(ON_RING, -1, np.int64)
 
-    def since(self, ctr: np.ndarray, since_us: int):
-        """(x, y, t) of the ON events since ``since_us`` (the newest ON_RING at most): a
-        step's vote then weighs where the stars were against where they are now."""
+    def since(self, ctr: np.ndarray, since_us: int, most: int):
+        """(x, y) of the ON events since ``since_us``, the newest ``most`` at most (and of
+        the newest ON_RING), in time order: a step's vote then weighs where the stars were
+        against where they are now."""
         head = int(ctr[k.ON_HEAD])
-        n = min(head, ON_RING)
-        idx = np.arange(head - n, head) & (ON_RING - 1)
-        idx = idx[int(np.searchsorted(self.t[idx], since_us)) :]
-        return self.x[idx], self.y[idx], self.t[idx]
+        return _newest(self.x, self.y, self.x, self.t, max(head - ON_RING, 0), head, since_us,
+                       False, most)  # fmt: skip
+
+
+def _newest(x, y, p, t, tail, head, since_us, on_only, most):
+    out_x, out_y = np.empty(most), np.empty(most)
+    first = k.newest_events(x, y, p, t, tail, head, since_us, on_only, out_x, out_y)
+    return out_x[first:], out_y[first:]

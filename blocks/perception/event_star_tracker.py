@@ -7,7 +7,7 @@ import numpy as np
 from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.blocks.messages.perception import EventBatch, FilterState, TrackerMap
 from ultrafine.blocks.messages.stage import StageState
-from ultrafine.blocks.perception import event_kernels as kernels
+from ultrafine.blocks.perception.batch_kernels import first_at_or_after
 from ultrafine.blocks.perception.event_core import CoreSettings, TrackerCore
 from ultrafine.blocks.perception.event_stage import StageShift
 from ultrafine.blocks.perception.tracker_view import tracker_map
@@ -84,7 +84,7 @@ class EventStarTracker(Block):
             core = self.core
         ev = b.events
         if ev is not None and len(ev):
-            first = kernels.first_at_or_after(ev["t"], self._done_us) if self._done_us >= 0 else 0
+            first = first_at_or_after(ev["t"], self._done_us) if self._done_us >= 0 else 0
             ev = ev[first:]
         else:
             ev = ev[:0] if ev is not None else np.zeros(0, EVENT_DTYPE)
@@ -93,12 +93,15 @@ class EventStarTracker(Block):
         outside = core.outside_events
         # contiguous columns for the compiled loop (a few percent faster on steps-s1 than
         # reading the record array's strided fields, the copies included)
-        x, y, p, t = (np.ascontiguousarray(ev[f]) for f in ("x", "y", "p", "t"))
+        column = np.ascontiguousarray
+        x, y, p, t = column(ev["x"]), column(ev["y"]), column(ev["p"]), column(ev["t"])
         # a long window is worked through in ticks of at most tick_ms, so that what the
         # tracker does once a tick (the origin, new stars, steps) does not depend on it
         tick_us = int(self.tick_ms * 1000)
-        ends = list(range(since_us + tick_us, b.t_end_us, tick_us)) + [b.t_end_us]
-        cuts = np.searchsorted(t, ends[:-1]).tolist() + [t.size]
+        ends, cuts = [b.t_end_us], [t.size]
+        if b.t_end_us - since_us > tick_us:
+            ends = list(range(since_us + tick_us, b.t_end_us, tick_us)) + ends
+            cuts = np.searchsorted(t, ends[:-1]).tolist() + cuts
         self.shift.take(self.stage.history)
         lag_us = int(round(self.latency_ms * 1000))
         # an event's light fell latency_ms before its time: the stage's shift then

@@ -13,6 +13,7 @@ raise the least step and make a burst's step be found twice in a row (:class:`Ca
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -97,7 +98,7 @@ class StepWatch:
         if assigned < 0.3 * self.assigned_rate * span_us and free > assigned:
             self.silent_us += span_us
         else:
-            a = 1.0 - np.exp(-span_us / RATE_TAU_US)
+            a = 1.0 - math.exp(-span_us / RATE_TAU_US)
             self.assigned_rate += a * (assigned / max(span_us, 1) - self.assigned_rate)
             self.silent_us = 0
         if burst:
@@ -118,7 +119,7 @@ class StepWatch:
             self.free_avg = float(free)
         # beyond chance, and a quarter above the mean: a moving field's free events vary
         # more than chance would have them
-        burst = free > max(self.free_avg + 5 * np.sqrt(self.free_avg), 1.25 * self.free_avg) + 20
+        burst = free > max(self.free_avg + 5 * math.sqrt(self.free_avg), 1.25 * self.free_avg) + 20
         a = 0.01 if burst else 0.1
         self.free_avg = (1 - a) * self.free_avg + a * free
         return burst
@@ -136,15 +137,16 @@ class StepWatch:
         nb = 2 * int(np.ceil(self.search_px / MATCH_BIN_PX))
         if self._hist is None or self._hist.shape[0] != nb:
             self._hist = np.zeros((nb, nb), np.int32)
+        column = np.ascontiguousarray
         dx, dy, events, stars, here = k.vote_translation(
-            x.astype(np.float64), y.astype(np.float64), stars_px[:, 0].copy(),
-            stars_px[:, 1].copy(), self.search_px, MATCH_BIN_PX, 1.5, self._hist)  # fmt: skip
+            column(x, np.float64), column(y, np.float64), column(stars_px[:, 0]),
+            column(stars_px[:, 1]), self.search_px, MATCH_BIN_PX, 1.5, self._hist)  # fmt: skip
         n = stars_px.shape[0]
         need = min(max(self.min_stars, int(0.4 * n)), n)
         if stars >= need:
-            self.candidates.add(t_us, float(np.hypot(dx, dy)))
+            self.candidates.add(t_us, math.hypot(dx, dy))
         min_move_px = max(min_move_px, self.candidates.least_step_px(t_us))
-        if stars < need or float(np.hypot(dx, dy)) < min_move_px or events < 1.5 * here:
+        if stars < need or math.hypot(dx, dy) < min_move_px or events < 1.5 * here:
             if self.silent_us > 2_000_000:  # long lost: forget the past rate
                 self.assigned_rate *= 0.5
             return None
