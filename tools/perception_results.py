@@ -3,8 +3,8 @@ perception v2 against the paper's method on recordings with a truth (issue 16's 
 
 Each DIR holds ``events.raw`` and ``truth.csv`` (as ``python -m ultrafine.tools.scenarios``
 writes them; a DIR's name is its row). Every recording goes through
-``ultrafine bench replay``'s measurement (10 ms windows, ours and the reference interleaved
-window by window in one process), and the report gives, per recording, the per-window
+``ultrafine bench replay``'s measurement (10 ms windows, ours and the reference taking
+turns every 100 windows in one process), and the report gives, per recording, the per-window
 times and their ratios, both RMSEs (after removing a constant offset) and their ratio,
 the tracked fractions, the one-point-per-window floor, and after steps the worst errors
 50 and 100 ms later; then per scenario family the worst recording.
@@ -43,7 +43,8 @@ def markdown(rows: list[dict], command: str) -> str:
         f"{vers.get('numpy', '?')}, numba {vers.get('numba', '?')}. Ours: "
         "`graphs/replay-open-loop.yaml`'s blocks with its defaults (Batcher -> "
         "EventStarTracker); the reference: `tools/reference_pipeline.py` (the paper's method "
-        "written plainly). Both on the same 10 ms windows, interleaved, in one process; "
+        "written plainly). Both on the same 10 ms windows, in turns of 100 windows in one "
+        "process (each with its own data in cache, as in a graph of its own); "
         "times are per window; RMSE in px after removing a constant offset, from 0.5 s on.",
         "",
         "| recording | ours median / p99 ms | ref median ms | median ratio (<= 0.05) | "
