@@ -14,7 +14,12 @@ vars:
   dec_deg: {default: 30.0, doc: "boresight declination (deg)"}
   stage: {default: stepper, choices: [stepper, flexure], doc: "stage model"}
   loop_hz: {default: 10.0, min: 1, max: 2000, doc: "control loop rate (the paper: 10 Hz)"}
-  window_ms: {default: 0.0, min: 0, doc: "events per estimate: the last window_ms (0: one loop period; longer: a sliding window, for fast loops)"}
+  dither_um: {default: auto, min: 0, doc: "most radius of a circular stage dither that keeps a stabilised field visible (auto: 0.7; 0: off)"}
+  dither_adaptive: {default: true, doc: "the dither grows only while the estimates find too few stars (false: always at dither_um)"}
+  dither_hz: {default: auto, min: 0.1, doc: "dither frequency (auto: one turn per window)"}
+  window_ms: {default: auto, min: 0, doc: "events per estimate: the last window_ms (auto: at least 200 ms and two loop periods, blocks/control/loop_plan.py; 0: one loop period)"}
+# window_ms, dither_um and dither_hz left at auto follow from loop_hz and stage
+derive: ultrafine.blocks.control.loop_plan:closed_loop_vars
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
@@ -23,8 +28,8 @@ blocks:
   - {name: median, type: MedianFilter}
   - {name: detector, type: StarDetector}
   - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
-  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0}}
-  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0}}
+  - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
+  - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", dither_adaptive: "${dither_adaptive}"}}
   - {name: stage, type: CanStage, params: {mode: "${stage}", simulate_drive: true, travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 1000.0}}
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:

@@ -56,7 +56,7 @@ def _usage_error(message: str) -> int:
 
 def _load(args: argparse.Namespace):
     try:
-        return load_graph(
+        graph = load_graph(
             args.graph,
             _parse_sets(getattr(args, "set", None) or []),
             seed=getattr(args, "seed", None),
@@ -69,6 +69,9 @@ def _load(args: argparse.Namespace):
         n = len(exc.problems)
         print(f"ultrafine: {n} error{'s' if n != 1 else ''} in {args.graph}", file=sys.stderr)
         return None
+    for warning in graph.warnings:
+        print(f"ultrafine: warning: {warning}", file=sys.stderr)
+    return graph
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -118,6 +121,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         + (f"hosts {', '.join(graph.hosts)}, " if graph.hosts else "")
         + f"clock {graph.clock})"
     )
+    if graph.derived:
+        print("derived: " + " ".join(f"{k}={v}" for k, v in graph.derived.items()))
     return 0
 
 

@@ -125,6 +125,8 @@ class Graph:
     expose: list[tuple[str, str]] = dataclasses.field(default_factory=list)
     record: RecordSpec | None = None  # output ports written to an MCAP recording
     hosts: dict[str, HostSpec] = dataclasses.field(default_factory=dict)
+    derived: dict[str, Any] = dataclasses.field(default_factory=dict)  # vars a rule filled in
+    warnings: list[str] = dataclasses.field(default_factory=list)  # values that may not work
 
     @property
     def needs_transport(self) -> bool:
@@ -150,6 +152,8 @@ class Graph:
             "seed": self.seed,
             "duration_s": self.duration_s,
             "vars": self.vars,
+            "derived": self.derived,
+            "warnings": self.warnings,
             "overrides": self.overrides,
             "namespace": self.namespace,
             "expose": [f"{b}.{p}" for b, p in self.expose],

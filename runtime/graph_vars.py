@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from .graph_derive import AUTO
 from .graph_problems import suggest
 from .params import given
 from .yamlsrc import LineDict
@@ -92,8 +93,8 @@ def _check_spec(ld, name: str, spec: dict, line: int) -> None:
 
 
 def coerce_var(ld, name: str, default: Any, value: Any, line: int) -> Any:
-    if default is None or isinstance(value, type(default)):
-        return value
+    if default is None or default == AUTO or isinstance(value, type(default)):
+        return value  # an auto var takes the type its rule derives (graph_derive.py)
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     ld.error(

@@ -18,6 +18,7 @@ The schema (see docs/graphs.md)::
       main: {listen: ["tcp/127.0.0.1:7447"], connect: []}
     hosts:                     # optional: machines (docs/deployment.md); then host: on blocks
       jetson: {mode: peer, listen: ["tcp/10.0.0.2:7447"], connect: ["tcp/10.0.0.1:7447"]}
+    derive: package.module:function   # optional: fills vars left at auto (graph_derive.py)
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from typing import Any
 
 from . import registry
 from .graph import DEFAULT_PROCESS, BlockSpec, EdgeSpec, Graph, ProcessSpec
+from .graph_derive import derive_vars
 from .graph_edges import load_edges, resolve_outputs
 from .graph_hosts import load_hosts
 from .graph_problems import GraphError, Problem, suggest
@@ -50,6 +52,7 @@ TOP_KEYS = (
     "record",
     "description",
     "hosts",
+    "derive",
 )
 BLOCK_KEYS = ("name", "type", "params", "process", "doc", "host")
 
@@ -219,6 +222,7 @@ def load_graph(
             block, _, param = key.partition(".")
             param_overrides.setdefault(block, {})[param] = value
     values = load_vars(ld, doc.get("vars"), var_overrides)
+    derived, warnings = derive_vars(ld, doc, values)
     top = {
         k: substitute(ld, doc.get(k), values, doc.line(k))
         for k in ("clock", "seed", "duration_s", "name", "namespace")
@@ -287,6 +291,8 @@ def load_graph(
         expose=expose,
         record=record,
         hosts=hosts,
+        derived=derived,
+        warnings=warnings,
     )
 
 

@@ -37,6 +37,8 @@ class Sweep:
     x_metric: bool = False  # x is a metric of the cell (its mean), not a point value
     logy: bool = False
     note: str = ""
+    table: tuple[str, ...] = ("stars_in_view", "tracked_fraction")  # the table's metrics
+    worst: bool = False  # the table gives each metric's worst seed too
 
 
 SWEEPS = (
@@ -90,6 +92,25 @@ SWEEPS = (
         note="Circle trajectory, noise 1e-8 (0.84 arcsec jitter per axis). The stepper "
         "loop uses one loop period of events per estimate; the flexure loop a 200 ms sliding "
         "window and a 0.7 um dither at 5 Hz at every rate.",
+    ),
+    Sweep(
+        "defaults",
+        "Closed loop with its defaults only, per stage and loop rate",
+        (
+            Line("sweep_defaults", "stepper", "loop_hz", (("stage", "stepper"),)),
+            Line("sweep_defaults", "flexure", "loop_hz", (("stage", "flexure"),)),
+        ),
+        "sigma_x_arcsec",
+        "loop rate (Hz)",
+        "true sigma x (arcsec)",
+        logx=True,
+        note="`ultrafine run graphs/sim-closed-loop.yaml --set stage=S --set loop_hz=R`, "
+        "nothing else: circle, noise 1e-8 (0.84 arcsec of jitter per axis, redrawn every "
+        "10 ms: the floor of any loop whose estimates are late). The window, the dither and "
+        "their rate follow from the rate (blocks/control/loop_plan.py; docs/control.md). "
+        "Target (issue 17): every cell below 3 arcsec per axis.",
+        table=("sigma_x_arcsec", "sigma_y_arcsec"),
+        worst=True,
     ),
     Sweep(
         "lag",
@@ -176,9 +197,12 @@ def section(sweep: Sweep, cells: Cells, out_dir: Path, prefix: str) -> list[str]
     lines += [f"![{sweep.title}]({prefix}{name})", ""]
     if sweep.note:
         lines += [sweep.note, ""]
+    extra = [m for m in sweep.table if m != sweep.y]
+    worst = [f"{m}, worst" for m in (sweep.y, *extra)] if sweep.worst else []
+    heads = [sweep.y, *extra, *worst]
     lines += [
-        "| experiment | point | runs | " + f"{sweep.y} | stars_in_view | tracked |",
-        "| --- | --- | ---: | ---: | ---: | ---: |",
+        "| experiment | point | runs | " + " | ".join(heads) + " |",
+        "| --- | --- | ---: | " + " | ".join("---:" for _ in heads) + " |",
     ]
     seen = set()
     for line in sweep.lines:
@@ -189,9 +213,18 @@ def section(sweep: Sweep, cells: Cells, out_dir: Path, prefix: str) -> list[str]
             point = " ".join(
                 f"`{k}={v:g}`" if isinstance(v, float) else f"`{k}={v}`" for k, v in c.point.items()
             )
+            cols = [c.text(m, 3) for m in (sweep.y, *extra)]
+            if sweep.worst:
+                cols += [_worst(c, m) for m in (sweep.y, *extra)]
             lines.append(
                 f"| {c.experiment} | {point} | {c.runs - c.failed}/{c.runs} | "
-                f"{c.text(sweep.y)} | {c.text('stars_in_view', 3)} | "
-                f"{c.text('tracked_fraction', 3)} |"
+                + " | ".join(cols)
+                + " |"
             )
     return lines + [""]
+
+
+def _worst(c: Cell, name: str) -> str:
+    """The largest of a metric over the cell's seeds (``-`` without one)."""
+    values = c.values.get(name) or []
+    return f"{max(values):.3g}" if values else "-"

@@ -17,9 +17,13 @@ from ultrafine.tools.result_cells import GRAPHS, SEED0
 TRAJECTORIES = ("linear", "square", "circle")
 OPEN_NOISES = (0.0, 1e-9, 1e-8, 1e-7, 1e-6)
 TABLE4_NOISES = (1e-9, 1e-8, 1e-7)
-STEPPER10 = {"stage": "stepper", "loop_hz": 10.0, "window_ms": 0.0}
+# the paper's configuration: one loop period of events per estimate, no dither
+STEPPER10 = {"stage": "stepper", "loop_hz": 10.0, "window_ms": 0.0, "dither_um": 0.0}
 # a fast flexure loop sees the field through a sliding window, kept visible by a dither
-FLEXURE_FAST = {"stage": "flexure", "window_ms": 200.0, "dither_um": 0.7, "dither_hz": 5.0}
+# (the recipe before the defaults followed the rate: a fixed dither)
+FLEXURE_FAST = {"stage": "flexure", "window_ms": 200.0, "dither_um": 0.7, "dither_hz": 5.0,
+                "dither_adaptive": False}  # fmt: skip
+DEFAULT_RATES_HZ = (5.0, 10.0, 50.0, 100.0, 500.0, 1000.0)
 FLEXURE500 = {**FLEXURE_FAST, "loop_hz": 500.0}
 TRAJECTORY_ROWS = ("t_us", "est_x_px", "est_y_px", "true_x_px", "true_y_px")
 RESIDUAL_ROWS = ("t_us", "err_x_arcsec", "err_y_arcsec")
@@ -202,7 +206,17 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             _grid(loop_hz=(5.0, 10.0) if q else (2.0, 5.0, 10.0, 20.0, 50.0)),
             n(3),
             6.0 if q else 10.0,
-            base={**circle_1e8, "stage": "stepper", "window_ms": 0.0},
+            base={**circle_1e8, "stage": "stepper", "window_ms": 0.0, "dither_um": 0.0},
+        ),
+        Experiment(
+            "sweep_defaults",
+            "closed loop with its defaults only, against stage and loop rate",
+            "sim-closed-loop.yaml",
+            _grid(stage=("stepper", "flexure"),
+                  loop_hz=(10.0, 500.0) if q else DEFAULT_RATES_HZ),  # fmt: skip
+            n(3),
+            3.0 if q else 10.0,
+            base=circle_1e8,
         ),
         Experiment(
             "sweep_rate_flexure",

@@ -22,6 +22,7 @@ PRIOR_WALL_PER_GRAPH_S = {
     "realistic": 2.8,
     "compute": 4.0,
     "sweep_rate_flexure": 3.0,
+    "sweep_defaults": 2.5,
     "sweep_window_kf": 1.0,
     "sweep_window_hf": 1.0,
 }

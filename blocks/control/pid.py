@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from ultrafine.blocks.control.dither import Dither
 from ultrafine.blocks.messages.harmonics import HarmonicModel
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand, StageState, StepGain
@@ -90,6 +91,11 @@ class PointingPid(Block):
     dither_hz = Param(
         25.0, doc="dither frequency (a whole number of turns per event window)", unit="Hz", gt=0
     )
+    dither_adaptive = Param(
+        False,
+        doc="the dither's radius follows the estimates: up to dither_um while they find too "
+        "few stars, shrinking to 0 while the field's own motion makes events (dither.py)",
+    )
 
     command_hz = Param(
         0.0,
@@ -152,9 +158,14 @@ class PointingPid(Block):
         self.last_t_us: int | None = None
         self.seq = 0
         self.saturated = self.commands = self.stale = self.clamped = 0
+        self.dither = Dither(self.dither_um, self.dither_hz, self.dither_adaptive)
+        self.estimates, self.dither_sum_um = 0, 0.0  # the dither's radius summed over them
 
     @on(estimate)
     def control(self, s: FilterState) -> None:
+        self.dither.observe(s.valid, s.inliers, s.map_stars, s.t_us)
+        self.estimates += 1
+        self.dither_sum_um += self.dither.now_um
         if not s.valid:
             self._hold()
             return
@@ -206,7 +217,7 @@ class PointingPid(Block):
             self.target = np.clip(self._ramp_now(), -self.travel_um, self.travel_um)
             self.target_t_us, self.v_um_s = now_us, np.zeros(2)
             self._send(self.target, self.v_um_s)
-        elif self.dither_um > 0:
+        elif self.dither.on:
             self._send(self._ramp_now(), self.v_um_s)
 
     @every("command_hz")
@@ -227,9 +238,8 @@ class PointingPid(Block):
             x, y, vx, vy = model.at(now_us / 1e6 + self.feedforward_lead_ms / 1000)
             target_um = target_um + self.pitch_um * np.array([x, y])
             v_um_s = v_um_s + self.pitch_um * np.array([vx, vy])
-        if self.dither_um > 0:
-            phase = 2 * math.pi * self.dither_hz * now_us / 1e6
-            target_um = target_um + self.dither_um * np.array([math.cos(phase), math.sin(phase)])
+        if self.dither.on:
+            target_um = target_um + self.dither.offset_um(now_us)
         # what is added to a limited target (dither, harmonics) must not push the stage
         # beyond its travel either: clamped, and counted in <name>_clamped_commands
         inside = np.clip(target_um, -self.travel_um, self.travel_um)
@@ -260,3 +270,5 @@ class PointingPid(Block):
             self.saturated / self.commands if self.commands else 0.0,
         )
         self.metric(f"{self.name}_clamped_commands", self.clamped)
+        if self.dither_um > 0:  # the mean radius over the estimates: what the dither cost
+            self.metric(f"{self.name}_dither_mean_um", self.dither_sum_um / max(self.estimates, 1))
