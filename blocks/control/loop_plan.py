@@ -6,10 +6,11 @@ work. docs/control.md ("Defaults by rate and stage") gives the measurements behi
   needs about 100 ms of events for a clean blob per star; a window of one period (tiling)
   left the 5 Hz loop at 3-6 arcsec where two periods (sliding) gave 1.2, and 200 ms beat
   100 ms at every rate from 10 to 1000 Hz (circle, 1e-8, seed 1).
-* **Dither**: on from DITHER_FROM_HZ, at DITHER_UM, one turn per window (the window means are
-  then free of it). A loop that fast holds the field so still that the stars stop making
-  events (100 Hz on the flexure: 2.55 arcsec without, 1.25 with); at 10 Hz the residual
-  itself keeps them visible.
+* **Dither**: at most DITHER_UM, one turn per window (the window means are then free of
+  it). Adaptive (``dither_adaptive``, ``dither.py``) it is on at every rate: it grows only
+  while the estimates find too few stars (a still sky makes no events at all). Fixed, it is
+  on from DITHER_FROM_HZ: a loop that fast holds the field so still that its stars fire
+  less (100 Hz on the flexure with a 100 ms window: 2.55 arcsec without, 1.25 with).
 """
 
 from __future__ import annotations
