@@ -76,6 +76,7 @@ class OnRing:
         the newest ON_RING), in time order: a step's vote then weighs where the stars were
         against where they are now."""
         head = int(ctr[k.ON_HEAD])
+        # all ON events: no polarity column, so none is read (on_only False)
         return _newest(self.x, self.y, self.x, self.t, max(head - ON_RING, 0), head, since_us,
                        False, most)  # fmt: skip
 
