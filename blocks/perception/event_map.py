@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ultrafine.blocks.perception import event_kernels as k
+from ultrafine.blocks.perception import event_map_kernels as mk
 from ultrafine.blocks.perception import event_tick_kernels as tk
 from ultrafine.blocks.perception.event_rings import pow2
 
@@ -69,7 +70,7 @@ class StarMap:
             return 0
         out = np.zeros((min(room, 16), 2))
         sep2 = (2 * self.gate_px + k.CELL_PX) ** 2
-        born = k.choose_births(self.cand, n_cand, self.grid, self.mask_x, self.mask_y,
+        born = mk.choose_births(self.cand, n_cand, self.grid, self.mask_x, self.mask_y,
                                self.grid_w, self.star_m, self.star_state, *to_sensor,
                                self.width, self.height, margin_px, sep2, background,
                                out)  # fmt: skip
@@ -125,7 +126,7 @@ class StarMap:
         seen): what one star keeps showing that the anchors do not is its own map error (a
         star confirmed after 20 events is known to a quarter pixel), while the anchors' mean,
         and so the origin, stays put. Without anchors in view, all stars are the reference."""
-        k.refine_stars(self.star_state, self.star_n, self.star_sum, self.star_anchor,
+        mk.refine_stars(self.star_state, self.star_n, self.star_sum, self.star_anchor,
                        self.star_err, self.star_err_n, self.star_m0, self.star_m,
                        self.star_marked, float(confirm_events), self.star_cell, self.gate_px,
                        self.mask_x, self.mask_y, self.grid_w)  # fmt: skip
@@ -139,9 +140,9 @@ class StarMap:
 
     def mark(self, j: int) -> None:
         self.star_marked[j] = self.star_m[j]
-        k.mark_star(self.star_cell, j, *self.star_m[j], self.gate_px, self.mask_x,
+        mk.mark_star(self.star_cell, j, *self.star_m[j], self.gate_px, self.mask_x,
                     self.mask_y, self.grid_w, True)  # fmt: skip
 
     def unmark(self, j: int) -> None:
-        k.mark_star(self.star_cell, j, *self.star_marked[j], self.gate_px,
+        mk.mark_star(self.star_cell, j, *self.star_marked[j], self.gate_px,
                     self.mask_x, self.mask_y, self.grid_w, False)  # fmt: skip

@@ -15,6 +15,7 @@ from __future__ import annotations
 from numba import njit
 
 from ultrafine.blocks.perception import event_kernels as k
+from ultrafine.blocks.perception import event_map_kernels as mk
 from ultrafine.blocks.perception.event_kernels import expire_free, predict, process_events
 
 CONFIRMED = k.CONFIRMED
@@ -105,7 +106,7 @@ def drop_stars(t_us, silent_us, tx, ty, gate, width, height, star_state, star_m,
         sx, sy = star_m[j, 0] + tx, star_m[j, 1] + ty
         off = sx < -gate or sx > width - 1 + gate or sy < -gate or sy > height - 1 + gate
         if off or star_last[j] < t_us - silent_us:
-            k.mark_star(star_cell, j, star_marked[j, 0], star_marked[j, 1], gate, mask_x,
+            mk.mark_star(star_cell, j, star_marked[j, 0], star_marked[j, 1], gate, mask_x,
                         mask_y, grid_w, False)  # fmt: skip
             star_state[j], star_anchor[j] = 0, False
             dropped += 1

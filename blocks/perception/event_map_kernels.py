@@ -1,0 +1,127 @@
+"""The compiled kernels of the event tracker's star map (``event_map.py``): the patches of
+free events where stars are born, the grid cells a star's gate covers, and the confirmed
+stars' refinement from their innovations. The map's arrays are laid out in
+``event_map.py``; the per-event loop that fills them is ``event_kernels.process_events``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ultrafine.blocks.perception.event_kernels import CELL_PX
+
+
+@njit(cache=True, nogil=True)
+def patch(grid, cx, cy, half, grid_mask_x, grid_mask_y, grid_w):
+    """Events and map-coordinate centroid of the (2 half + 1)^2 cells around (cx, cy)."""
+    n = sx = sy = 0.0
+    for ddy in range(-half, half + 1):
+        for ddx in range(-half, half + 1):
+            c = ((cx + ddx) & grid_mask_x) + ((cy + ddy) & grid_mask_y) * grid_w
+            w = grid[c, 0]
+            if w > 0:
+                n += w
+                sx += grid[c, 1] + w * (cx + ddx) * CELL_PX
+                sy += grid[c, 2] + w * (cy + ddy) * CELL_PX
+    if n <= 0:
+        return 0.0, 0.0, 0.0
+    return n, sx / n, sy / n
+
+
+@njit(cache=True, nogil=True)
+def choose_births(cand, n_cand, grid, mask_x, mask_y, grid_w, star_m, star_state, tx, ty,
+                  width, height, margin, sep2, background, out):  # fmt: skip
+    """New stars among the candidate cells: a 3 x 3 patch of free events that stands out of
+    the background and twice out of the ring of cells around it (a flash or a streak lifts
+    the ring too), re-centred on its centroid, on the sensor and ``sep2`` (squared px) from
+    every star and every other birth. Writes their map positions to ``out``; returns how many."""
+    born = 0
+    for i in range(n_cand):
+        cx, cy = cand[i, 0], cand[i, 1]
+        n3, mx, my = patch(grid, cx, cy, 1, mask_x, mask_y, grid_w)
+        n5, _, _ = patch(grid, cx, cy, 2, mask_x, mask_y, grid_w)
+        if n3 < 12 or n3 / 9 < 2.0 * (n5 - n3) / 16 + background / 9:
+            continue
+        n3, mx, my = patch(grid, math.floor(mx / CELL_PX), math.floor(my / CELL_PX), 1, mask_x,
+                           mask_y, grid_w)  # fmt: skip
+        sx, sy = mx + tx, my + ty
+        if not (margin <= sx <= width - 1 - margin and margin <= sy <= height - 1 - margin):
+            continue
+        near = False
+        for j in range(star_m.shape[0]):
+            if star_state[j] > 0:
+                if (star_m[j, 0] - mx) ** 2 + (star_m[j, 1] - my) ** 2 < sep2:
+                    near = True
+                    break
+        for j in range(born):
+            if (out[j, 0] - mx) ** 2 + (out[j, 1] - my) ** 2 < sep2:
+                near = True
+                break
+        if near:
+            continue
+        out[born, 0], out[born, 1] = mx, my
+        born += 1
+        if born == out.shape[0]:
+            break
+    return born
+
+
+@njit(cache=True, nogil=True)
+def mark_star(star_cell, j, mx, my, gate, mask_x, mask_y, grid_w, on):
+    """Mark (``on``) or unmark the cells star ``j``'s gate covers around (mx, my)."""
+    x0, x1 = math.floor((mx - gate) / CELL_PX), math.floor((mx + gate) / CELL_PX)
+    y0, y1 = math.floor((my - gate) / CELL_PX), math.floor((my + gate) / CELL_PX)
+    for cy in range(y0, y1 + 1):
+        for cx in range(x0, x1 + 1):
+            c = (cx & mask_x) + (cy & mask_y) * grid_w
+            if on and star_cell[c] < 0:
+                star_cell[c] = j
+            elif not on and star_cell[c] == j:
+                star_cell[c] = -1
+
+
+@njit(cache=True, nogil=True)
+def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n, star_m0,
+                 star_m, star_marked, prior, star_cell, gate, mask_x, mask_y, grid_w):  # fmt: skip
+    """The confirmed stars' map positions from this tick's innovations (see
+    ``StarMap.refine``); a star that moved over half a pixel from where its cells were
+    marked has them marked again. Returns how many did."""
+    n_all = n_ref = 0.0
+    dx_all = dy_all = dx_ref = dy_ref = 0.0
+    seen = 0
+    for j in range(star_state.shape[0]):
+        if star_state[j] == 2 and star_n[j] > 0:
+            seen += 1
+            n_all += star_n[j]
+            dx_all += star_sum[j, 0]
+            dy_all += star_sum[j, 1]
+            if star_anchor[j]:
+                n_ref += star_n[j]
+                dx_ref += star_sum[j, 0]
+                dy_ref += star_sum[j, 1]
+    if seen < 2:
+        return 0
+    if n_ref == 0:
+        n_ref, dx_ref, dy_ref = n_all, dx_all, dy_all
+    mx, my = dx_ref / n_ref, dy_ref / n_ref
+    k = 0
+    for j in range(star_state.shape[0]):
+        if star_state[j] == 2 and star_n[j] > 0:
+            n = star_n[j]
+            # offsets from where the star was confirmed: the innovations are from where it is
+            star_err[j, 0] += star_sum[j, 0] - n * mx + n * (star_m[j, 0] - star_m0[j, 0])
+            star_err[j, 1] += star_sum[j, 1] - n * my + n * (star_m[j, 1] - star_m0[j, 1])
+            star_err_n[j] += n
+            star_m[j, 0] = star_m0[j, 0] + star_err[j, 0] / (star_err_n[j] + prior)
+            star_m[j, 1] = star_m0[j, 1] + star_err[j, 1] / (star_err_n[j] + prior)
+            if max(abs(star_m[j, 0] - star_marked[j, 0]),
+                   abs(star_m[j, 1] - star_marked[j, 1])) > 0.5:  # fmt: skip
+                mark_star(star_cell, j, star_marked[j, 0], star_marked[j, 1], gate, mask_x,
+                          mask_y, grid_w, False)  # fmt: skip
+                star_marked[j, 0], star_marked[j, 1] = star_m[j, 0], star_m[j, 1]
+                mark_star(star_cell, j, star_m[j, 0], star_m[j, 1], gate, mask_x, mask_y,
+                          grid_w, True)  # fmt: skip
+                k += 1
+    return k
