@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.event_records import EVENT_DTYPE
 
 from .camera_errors import CameraError, CameraSdkMissing
 from .camera_settings import CameraSettings

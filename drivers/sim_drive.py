@@ -2,7 +2,7 @@
 
 The drive is a ``canopen.LocalNode`` built from the shipped EDS; it answers SDO and NMT,
 produces its heartbeat (0x1017), consumes the master's (0x1016), receives RPDOs and sends
-TPDOs as the master mapped them by SDO, and moves a ``blocks.stage.models`` stage in its
+TPDOs as the master mapped them by SDO, and moves a ``drivers.stage_models`` stage in its
 own thread. Tests tell it to stop heartbeating, drop off the bus, rejoin, reboot, stop
 answering SDO, or fault (the FAULT state and an EMCY message).
 """
@@ -16,7 +16,7 @@ from typing import Any
 import canopen
 import numpy as np
 
-from ultrafine.blocks.stage.models import FlexureParams, FlexureStage, StepperParams, StepperStage
+from ultrafine.drivers.stage_models import FlexureParams, FlexureStage, StepperParams, StepperStage
 
 from . import cia402 as c
 from .sim_axis import SimAxis

@@ -162,7 +162,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _inspect_formats() -> list[str]:
     """The file suffixes ``ultrafine inspect`` knows: every event format's, and .mcap."""
-    from ultrafine.blocks.io.reader import FORMATS
+    from ultrafine.drivers.eventfiles.reader import FORMATS
 
     return [s for f in FORMATS for s in f.suffixes] + [".mcap"]
 
@@ -177,8 +177,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         except RecordingError as exc:
             return _usage_error(str(exc))
         return 0
-    from ultrafine.blocks.io import EventFileError
-    from ultrafine.blocks.io.inspect import main as inspect_main
+    from ultrafine.drivers.eventfiles import EventFileError
+    from ultrafine.drivers.eventfiles.inspect import main as inspect_main
 
     try:
         print(inspect_main(args.file, as_json=args.json), end="")

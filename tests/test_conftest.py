@@ -13,7 +13,7 @@ from event_fixtures import EVENTS
 REPO = Path(__file__).resolve().parents[1]
 # Two tests that need recorded files (need() skips them without).
 TESTS = [
-    "tests/blocks/io/test_formats.py::test_dat_fixture",
+    "tests/drivers/eventfiles/test_formats.py::test_dat_fixture",
     "tests/blocks/io/test_event_file_source.py::test_start_and_end_are_file_times",
 ]
 

@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ultrafine.blocks.io import evt3
-from ultrafine.blocks.io.evt3_writer import Evt3Writer, evt3_header
-from ultrafine.blocks.io.raw_header import read_raw_header
-from ultrafine.blocks.io.reader import open_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles import evt3
+from ultrafine.drivers.eventfiles.evt3_writer import Evt3Writer, evt3_header
+from ultrafine.drivers.eventfiles.raw_header import read_raw_header
+from ultrafine.drivers.eventfiles.reader import open_events
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
 FIXTURE = Path(__file__).resolve().parents[1].parent / "shared" / "fixtures" / "events"

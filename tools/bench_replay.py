@@ -28,9 +28,9 @@ import time
 
 import numpy as np
 
-from ultrafine.blocks.io.errors import EventFileError
 from ultrafine.blocks.io.event_file_source import EventFileSource
-from ultrafine.blocks.io.truth_csv import read_truth_csv
+from ultrafine.drivers.eventfiles.errors import EventFileError
+from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 from ultrafine.runtime.results import host_info, versions

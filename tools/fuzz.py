@@ -23,7 +23,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 FILES = {
-    "event file decoders": "tests/blocks/io/test_fuzz_decoders.py",
+    "event file decoders": "tests/drivers/eventfiles/test_fuzz_decoders.py",
     "wire decoder": "tests/runtime/test_wire_fuzz.py",
     "graph loader": "tests/runtime/test_loader_fuzz.py",
 }

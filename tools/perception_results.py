@@ -16,7 +16,7 @@ import argparse
 import datetime
 from pathlib import Path
 
-from ultrafine.blocks.io.truth_csv import read_truth_csv
+from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
 from ultrafine.runtime.results import host_info, versions
 from ultrafine.tools.bench_replay import measure, scores_of, timings
 

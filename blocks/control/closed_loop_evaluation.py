@@ -7,7 +7,7 @@ import numpy as np
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.pointing import PointingTruth
 from ultrafine.blocks.messages.stage import StageCommand, StageState
-from ultrafine.blocks.stage.models import STATUS_LIMIT_X, STATUS_LIMIT_Y
+from ultrafine.drivers.stage_models import STATUS_LIMIT_X, STATUS_LIMIT_Y
 from ultrafine.runtime.block import Block, Input, on
 from ultrafine.runtime.params import Param
 

@@ -15,7 +15,7 @@ work. docs/control.md ("Defaults by rate and stage") gives the measurements behi
 
 from __future__ import annotations
 
-from ultrafine.blocks.stage.models import FlexureParams, StepperParams
+from ultrafine.drivers.stage_models import FlexureParams, StepperParams
 from ultrafine.runtime.graph_derive import AUTO, Derived
 
 WINDOW_MS = 200.0  # the least event window

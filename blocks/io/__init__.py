@@ -1,9 +1,4 @@
-"""Event file readers: streaming, bounded-memory decoders for Prophesee RAW (EVT 3.0, EVT 2.0)."""
+"""Blocks that bring events in and out: a camera, an event file, a file writer.
 
-from __future__ import annotations
-
-from .errors import EventFileError
-from .raw_header import RawHeader, read_raw_header
-from .reader import EventFileReader, open_events
-
-__all__ = ["EventFileError", "EventFileReader", "RawHeader", "open_events", "read_raw_header"]
+The file formats themselves are a plain library, ``ultrafine.drivers.eventfiles``.
+"""

@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ultrafine.blocks.io.errors import EventFileError
-from ultrafine.blocks.io.reader import DEFAULT_CHUNK_BYTES, open_events
-from ultrafine.blocks.io.truth_csv import TruthCsvReader
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket, TimeBase
 from ultrafine.blocks.messages.pointing import PointingTruth
+from ultrafine.drivers.eventfiles.errors import EventFileError
+from ultrafine.drivers.eventfiles.reader import DEFAULT_CHUNK_BYTES, open_events
+from ultrafine.drivers.eventfiles.truth_csv import TruthCsvReader
 from ultrafine.runtime.block import Block, Output, every
 from ultrafine.runtime.params import REQUIRED, Param, ParamError, given
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ultrafine.blocks.io.truth_csv import COLUMNS, format_truth_rows
-from ultrafine.blocks.io.writers import WRITERS, open_writer
 from ultrafine.blocks.messages.events import EventPacket
 from ultrafine.blocks.messages.pointing import PointingTruth
+from ultrafine.drivers.eventfiles.truth_csv import COLUMNS, format_truth_rows
+from ultrafine.drivers.eventfiles.writers import WRITERS, open_writer
 from ultrafine.runtime.block import Block, Input, on
 from ultrafine.runtime.params import Param, ParamError
 

@@ -6,14 +6,11 @@ from typing import Any
 
 import numpy as np
 
+from ultrafine.drivers.event_records import EVENT_DTYPE, empty_events
 from ultrafine.runtime.messages import Message, message
 
-#: One event: pixel column and row, polarity (1 = ON, brighter; 0 = OFF), time in us.
-EVENT_DTYPE = np.dtype([("x", "<u2"), ("y", "<u2"), ("p", "u1"), ("t", "<i8")])
-
-
-def empty_events(n: int = 0) -> np.ndarray:
-    return np.zeros(n, dtype=EVENT_DTYPE)
+# the record itself is the drivers' (drivers/event_records.py), re-exported for the blocks
+__all__ = ["EVENT_DTYPE", "EventPacket", "TimeBase", "empty_events"]
 
 
 @message

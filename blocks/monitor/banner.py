@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
 from ultrafine.blocks.messages.stage import StageState
-from ultrafine.blocks.stage.models import (
+from ultrafine.drivers.stage_models import (
     STATUS_FAULT,
     STATUS_HOLD,
     STATUS_LIMIT_X,

@@ -11,19 +11,19 @@ from __future__ import annotations
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
 from ultrafine.blocks.stage.command_ttl import CommandTtl
 from ultrafine.blocks.stage.limit_hold import LimitHold
-from ultrafine.blocks.stage.models import (
-    STATUS_FAULT,
-    STATUS_HOLD,
-    STATUS_LIMIT_X,
-    STATUS_LIMIT_Y,
-    STATUS_MOVING,
-)
 from ultrafine.drivers import (
     CanopenStage,
     SimDrive,
     StageBusConfig,
     StageBusError,
     check_interface,
+)
+from ultrafine.drivers.stage_models import (
+    STATUS_FAULT,
+    STATUS_HOLD,
+    STATUS_LIMIT_X,
+    STATUS_LIMIT_Y,
+    STATUS_MOVING,
 )
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param, ParamError

@@ -17,7 +17,7 @@ import math
 from collections.abc import Callable
 
 from ultrafine.blocks.messages.stage import StageCommand
-from ultrafine.blocks.stage.models import STATUS_HOLD
+from ultrafine.drivers.stage_models import STATUS_HOLD
 
 
 def expiry_us(cmd: StageCommand) -> int | None:

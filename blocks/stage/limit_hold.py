@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from ultrafine.blocks.stage.models import (
+from ultrafine.drivers.stage_models import (
     STATUS_HOLD,
     STATUS_LIMIT_X,
     STATUS_LIMIT_Y,

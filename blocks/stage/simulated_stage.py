@@ -8,7 +8,7 @@ from collections import deque
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
 from ultrafine.blocks.stage.command_ttl import CommandTtl
 from ultrafine.blocks.stage.limit_hold import LimitHold
-from ultrafine.blocks.stage.models import (
+from ultrafine.drivers.stage_models import (
     FlexureParams,
     FlexureStage,
     StepperParams,

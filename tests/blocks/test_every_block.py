@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ultrafine.blocks.io.writers import write_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles.writers import write_events
 from ultrafine.runtime import registry
 
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from event_fixtures import EVENTS, need
 
-from ultrafine.blocks.io.aedat4 import open_aedat4
 from ultrafine.drivers.camera_errors import CameraError, CameraSdkMissing
 from ultrafine.drivers.camera_settings import CameraSettings
+from ultrafine.drivers.eventfiles.aedat4 import open_aedat4
 from ultrafine.drivers.inivation_camera import InivationCamera
 from ultrafine.drivers.prophesee_camera import PropheseeCamera
 

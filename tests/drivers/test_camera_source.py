@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from event_fixtures import EVENTS, need
 
-from ultrafine.blocks.io.aedat4 import open_aedat4
 from ultrafine.blocks.io.camera_source import CameraSource
+from ultrafine.drivers.eventfiles.aedat4 import open_aedat4
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.loader import load_graph
 from ultrafine.runtime.params import ParamError

@@ -8,13 +8,13 @@ import pytest
 
 from ultrafine.blocks.messages.stage import StageCommand
 from ultrafine.blocks.stage.can_stage import CanStage
-from ultrafine.blocks.stage.models import (
+from ultrafine.drivers import StageBusError
+from ultrafine.drivers.stage_models import (
     STATUS_FAULT,
     STATUS_HOLD,
     STATUS_LIMIT_X,
     STATUS_RECENTRE,
 )
-from ultrafine.drivers import StageBusError
 from ultrafine.runtime.harness import BlockHarness
 
 PARAMS = {

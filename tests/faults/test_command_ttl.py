@@ -16,8 +16,8 @@ from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand
 from ultrafine.blocks.stage.can_stage import CanStage
 from ultrafine.blocks.stage.command_ttl import CommandTtl, expiry_us
-from ultrafine.blocks.stage.models import STATUS_HOLD
 from ultrafine.blocks.stage.simulated_stage import SimulatedStage
+from ultrafine.drivers.stage_models import STATUS_HOLD
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 

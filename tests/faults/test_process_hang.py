@@ -13,7 +13,7 @@ import re
 import numpy as np
 import pytest
 
-from ultrafine.blocks.stage.models import STATUS_HOLD
+from ultrafine.drivers.stage_models import STATUS_HOLD
 from ultrafine.runtime.graph_problems import GraphError
 from ultrafine.runtime.hang_watch import Heartbeat
 from ultrafine.runtime.loader import load_graph

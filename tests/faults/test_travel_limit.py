@@ -5,14 +5,14 @@ pushed on; a target back inside the travel releases it. Virtual time, exact."""
 from __future__ import annotations
 
 from ultrafine.blocks.messages.stage import StageCommand
-from ultrafine.blocks.stage.models import (
+from ultrafine.blocks.stage.simulated_stage import SimulatedStage
+from ultrafine.drivers.stage_models import (
     STATUS_HOLD,
     STATUS_LIMIT_X,
     STATUS_LIMIT_Y,
     STATUS_MOVING,
     STATUS_RECENTRE,
 )
-from ultrafine.blocks.stage.simulated_stage import SimulatedStage
 from ultrafine.runtime.harness import BlockHarness
 
 # a 50 nm x 2000 steps/s stepper: 100 um/s, so the 5 um travel is reached in ~50 ms

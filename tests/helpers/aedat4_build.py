@@ -7,9 +7,9 @@ import struct
 
 import numpy as np
 
-from ultrafine.blocks.io.aedat4 import AEDAT4_EVENT_DTYPE
-from ultrafine.blocks.io.aedat4_header import MAGIC
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles.aedat4 import AEDAT4_EVENT_DTYPE
+from ultrafine.drivers.eventfiles.aedat4_header import MAGIC
 
 CODES = {"none": 0, "LZ4": 1, "ZSTD": 3}
 NAMES = {"EVTS": "events", "FRME": "frames", "IMUS": "imu", "TRIG": "triggers"}

@@ -205,8 +205,8 @@ def test_a_failed_start_is_one_line_naming_the_block_and_the_file(tmp_path, repo
     line, exit 1, and none from the stop() of the blocks that never started."""
     import numpy as np
 
-    from ultrafine.blocks.io.writers import write_events
     from ultrafine.blocks.messages.events import EVENT_DTYPE
+    from ultrafine.drivers.eventfiles.writers import write_events
 
     ev = np.zeros(100, EVENT_DTYPE)
     ev["t"] = np.arange(100) * 1000

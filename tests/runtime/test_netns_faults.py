@@ -22,7 +22,7 @@ import pytest
 from netns import TwoHosts, kill_host, stop, wait_for, wait_recorded
 
 import ultrafine.blocks.messages.stage  # noqa: F401 - registers StageState for decode
-from ultrafine.blocks.stage.models import STATUS_HOLD
+from ultrafine.drivers.stage_models import STATUS_HOLD
 from ultrafine.runtime.recording_read import read_messages
 from ultrafine.runtime.wire import decode
 

@@ -20,10 +20,10 @@ graph = load_graph("graphs/sim-closed-loop.yaml")
 assert "camera" in graph.blocks
 missing = "needs 'numba', which is not installed"
 assert set(SKIPPED.values()) == {missing}, SKIPPED
-assert {"ultrafine.blocks.io.evt3_numba",
+assert {"ultrafine.drivers.eventfiles.evt3_numba",
         "ultrafine.blocks.perception.event_star_tracker"} <= set(SKIPPED), SKIPPED
 v2 = "ultrafine.blocks.perception.event_"
-compiled = {"ultrafine.blocks.io.evt3_numba", "ultrafine.blocks.perception.batch_kernels"}
+compiled = {"ultrafine.drivers.eventfiles.evt3_numba", "ultrafine.blocks.perception.batch_kernels"}
 assert all(m in compiled or m.startswith(v2) for m in SKIPPED), SKIPPED
 try:
     resolve("NoSuchBlock")

@@ -7,9 +7,9 @@ import json
 import numpy as np
 from event_fixtures import EVENTS, need
 
-from ultrafine.blocks.io import evt3
-from ultrafine.blocks.io.reader import read_all
-from ultrafine.blocks.io.writers import write_events
+from ultrafine.drivers.eventfiles import evt3
+from ultrafine.drivers.eventfiles.reader import read_all
+from ultrafine.drivers.eventfiles.writers import write_events
 from ultrafine.runtime.cli import main as cli_main
 from ultrafine.tools import bench_decode
 

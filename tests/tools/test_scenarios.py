@@ -7,8 +7,8 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from ultrafine.blocks.io.reader import read_all
-from ultrafine.blocks.io.truth_csv import read_truth_csv
+from ultrafine.drivers.eventfiles.reader import read_all
+from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
 from ultrafine.runtime.loader import load_graph
 from ultrafine.tools.scenarios import FAMILIES, record, scenario
 

@@ -8,10 +8,10 @@ from event_fixtures import EVENTS as FIXTURES
 from event_fixtures import need
 
 from ultrafine.blocks.io.event_file_source import EventFileSource
-from ultrafine.blocks.io.reader import read_all
-from ultrafine.blocks.io.truth_csv import write_truth_csv
-from ultrafine.blocks.io.writers import write_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles.reader import read_all
+from ultrafine.drivers.eventfiles.truth_csv import write_truth_csv
+from ultrafine.drivers.eventfiles.writers import write_events
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 

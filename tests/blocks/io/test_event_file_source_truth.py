@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ultrafine.blocks.io.errors import EventFileError
-from ultrafine.blocks.io.truth_csv import TruthCsvReader, read_truth_csv, write_truth_csv
+from ultrafine.drivers.eventfiles.errors import EventFileError
+from ultrafine.drivers.eventfiles.truth_csv import TruthCsvReader, read_truth_csv, write_truth_csv
 
 
 def test_round_trip_and_streaming_through_times(tmp_path):

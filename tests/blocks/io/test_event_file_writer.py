@@ -7,10 +7,10 @@ import pytest
 
 from ultrafine.blocks.io.event_file_source import EventFileSource
 from ultrafine.blocks.io.event_file_writer import EventFileWriter
-from ultrafine.blocks.io.reader import open_events, read_all
-from ultrafine.blocks.io.truth_csv import read_truth_csv
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
 from ultrafine.blocks.messages.pointing import PointingTruth
+from ultrafine.drivers.eventfiles.reader import open_events, read_all
+from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
 from ultrafine.runtime.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 

@@ -19,7 +19,7 @@ from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.monitor.banner import banner, status_flags
 from ultrafine.blocks.monitor.error_stats import ellipse_3sigma, thin
 from ultrafine.blocks.monitor.snapshot import MonitorInputs, ViewSettings, build_snapshot
-from ultrafine.blocks.stage.models import (
+from ultrafine.drivers.stage_models import (
     STATUS_FAULT,
     STATUS_HOLD,
     STATUS_LIMIT_X,

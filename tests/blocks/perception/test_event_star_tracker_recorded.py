@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from ultrafine.blocks.io.truth_csv import read_truth_csv
+from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
 from ultrafine.tools.bench_replay import packets
 from ultrafine.tools.perception_chain import ReplayChain
 from ultrafine.tools.replay_scores import SKIP_S, score

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from ultrafine.blocks.messages.stage import StageCommand
-from ultrafine.blocks.stage.models import (
+from ultrafine.blocks.stage.simulated_stage import SimulatedStage
+from ultrafine.drivers.stage_models import (
     STATUS_LIMIT_X,
     STATUS_MOVING,
     FlexureParams,
@@ -16,7 +17,6 @@ from ultrafine.blocks.stage.models import (
     StepperParams,
     StepperStage,
 )
-from ultrafine.blocks.stage.simulated_stage import SimulatedStage
 from ultrafine.runtime.harness import BlockHarness
 
 

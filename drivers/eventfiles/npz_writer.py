@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import numpy.lib.format as npformat
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from ._write_checks import check_events, check_geometry
 
 _FIELDS = ("x", "y", "p", "t")

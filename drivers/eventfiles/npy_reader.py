@@ -10,7 +10,7 @@ import zlib
 import numpy as np
 import numpy.lib.format as npformat
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from .errors import EventFileError
 from .file_reader import EventFileReader
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ultrafine.blocks.io import open_events
-from ultrafine.blocks.io.evt3 import Evt3Decoder
-from ultrafine.blocks.io.evt3_writer import Evt3Writer
-from ultrafine.blocks.io.raw_header import read_raw_header
-from ultrafine.blocks.io.reader import read_all
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles import open_events
+from ultrafine.drivers.eventfiles.evt3 import Evt3Decoder
+from ultrafine.drivers.eventfiles.evt3_writer import Evt3Writer
+from ultrafine.drivers.eventfiles.raw_header import read_raw_header
+from ultrafine.drivers.eventfiles.reader import read_all
 
 LOOP_US = 1 << 24
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from ._common import TRIGGER_DTYPE
 from .errors import EventFileError
 

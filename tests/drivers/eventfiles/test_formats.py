@@ -9,11 +9,11 @@ import pytest
 from event_fixtures import EVENTS as FIXTURES
 from event_fixtures import need
 
-from ultrafine.blocks.io import EventFileError, open_events
-from ultrafine.blocks.io.evt21 import Evt21Decoder
-from ultrafine.blocks.io.reader import detect_format, read_all
-from ultrafine.blocks.io.writers import write_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles import EventFileError, open_events
+from ultrafine.drivers.eventfiles.evt21 import Evt21Decoder
+from ultrafine.drivers.eventfiles.reader import detect_format, read_all
+from ultrafine.drivers.eventfiles.writers import write_events
 from ultrafine.runtime.cli import main as cli_main
 
 DAT = FIXTURES / "ncars_obj_004397_td.dat"

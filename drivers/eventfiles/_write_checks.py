@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 
 
 def check_geometry(width: int, height: int, max_px: int | None = None) -> tuple[int, int]:

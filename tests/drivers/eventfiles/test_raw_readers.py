@@ -11,11 +11,11 @@ import pytest
 from event_fixtures import EVENTS as FIXTURES
 from event_fixtures import need
 
-from ultrafine.blocks.io import EventFileError, open_events
-from ultrafine.blocks.io.evt3 import Evt3Decoder
-from ultrafine.blocks.io.raw_header import read_raw_header
-from ultrafine.blocks.io.reader import read_all
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles import EventFileError, open_events
+from ultrafine.drivers.eventfiles.evt3 import Evt3Decoder
+from ultrafine.drivers.eventfiles.raw_header import read_raw_header
+from ultrafine.drivers.eventfiles.reader import read_all
 from ultrafine.runtime.cli import main as cli_main
 
 PEDESTRIANS = FIXTURES / "evt3_pedestrians_head.raw"

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at, unknown_word_error
 
 CD_OFF, CD_ON, TIME_HIGH, EXT_TRIGGER, OTHERS, CONTINUED = 0x0, 0x1, 0x8, 0xA, 0xE, 0xF

@@ -10,9 +10,9 @@ import pytest
 from event_fixtures import EVENTS as FIXTURES
 from event_fixtures import need
 
-from ultrafine.blocks.io.aedat4 import Aedat4Reader, open_aedat4
-from ultrafine.blocks.io.errors import EventFileError
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles.aedat4 import Aedat4Reader, open_aedat4
+from ultrafine.drivers.eventfiles.errors import EventFileError
 
 pytest.importorskip("lz4")
 from aedat4_build import (  # noqa: E402
@@ -167,7 +167,7 @@ def test_fuzzed_files_never_escape_the_error_type(tmp_path):
 
 
 def test_open_events_dispatches_here():
-    from ultrafine.blocks.io import open_events
+    from ultrafine.drivers.eventfiles import open_events
 
     with open_events(need(DVX)) as r:
         assert (r.format, r.width, r.height) == ("AEDAT4", 320, 240)

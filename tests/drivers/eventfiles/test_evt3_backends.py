@@ -13,12 +13,12 @@ from event_fixtures import need
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ultrafine.blocks.io import EventFileError
-from ultrafine.blocks.io import evt3 as evt3_module
-from ultrafine.blocks.io.evt3 import Evt3Decoder
-from ultrafine.blocks.io.evt3_numba import STATE
-from ultrafine.blocks.io.evt3_writer import Evt3Writer
-from ultrafine.blocks.io.raw_header import read_raw_header
+from ultrafine.drivers.eventfiles import EventFileError
+from ultrafine.drivers.eventfiles import evt3 as evt3_module
+from ultrafine.drivers.eventfiles.evt3 import Evt3Decoder
+from ultrafine.drivers.eventfiles.evt3_numba import STATE
+from ultrafine.drivers.eventfiles.evt3_writer import Evt3Writer
+from ultrafine.drivers.eventfiles.raw_header import read_raw_header
 
 pytest.importorskip("numba")
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from ._common import TRIGGER_DTYPE, check_geometry, ffill_at, unknown_word_error
 from .evt3_vectors import (
     EVENTS_PER_WORD,

@@ -13,10 +13,10 @@ from event_fixtures import EVENTS as FIXTURES
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ultrafine.blocks.io import EventFileError
-from ultrafine.blocks.io.reader import read_all
-from ultrafine.blocks.io.writers import write_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles import EventFileError
+from ultrafine.drivers.eventfiles.reader import read_all
+from ultrafine.drivers.eventfiles.writers import write_events
 
 FUZZ = settings(  # tools/fuzz.py sets ULTRAFINE_FUZZ_EXAMPLES for longer, seeded runs
     max_examples=int(os.environ.get("ULTRAFINE_FUZZ_EXAMPLES", "100")),

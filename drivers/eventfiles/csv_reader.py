@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from .errors import EventFileError
 from .file_reader import EventFileReader
 

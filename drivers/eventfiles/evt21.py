@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from ._common import TRIGGER_DTYPE, WordSplitter, check_geometry, ffill_at, unknown_word_error
 from .evt2 import carry_time, time_bases, triggers
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from event_fixtures import EVENTS, need
 
-from ultrafine.blocks.io.aedat4 import open_aedat4
+from ultrafine.drivers.eventfiles.aedat4 import open_aedat4
 
 dv = pytest.importorskip("dv_processing")
 pytest.importorskip("lz4")

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ultrafine.blocks.io.npz_writer import NpzWriter
-from ultrafine.blocks.io.reader import read_all
-from ultrafine.blocks.io.writers import open_writer, write_events
 from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles.npz_writer import NpzWriter
+from ultrafine.drivers.eventfiles.reader import read_all
+from ultrafine.drivers.eventfiles.writers import open_writer, write_events
 
 
 def events(n: int, seed: int = 0) -> np.ndarray:

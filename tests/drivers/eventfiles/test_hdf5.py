@@ -7,15 +7,15 @@ import sys
 import numpy as np
 import pytest
 
-from ultrafine.blocks.io.errors import EventFileError
-from ultrafine.blocks.io.hdf5 import (
+from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles.errors import EventFileError
+from ultrafine.drivers.eventfiles.hdf5 import (
     ECF_FILTER_ID,
     dataset_filters,
     missing_filter_problem,
     open_hdf5,
 )
-from ultrafine.blocks.io.hdf5_writer import CD_DTYPE, Hdf5EventWriter, write_hdf5
-from ultrafine.blocks.messages.events import EVENT_DTYPE
+from ultrafine.drivers.eventfiles.hdf5_writer import CD_DTYPE, Hdf5EventWriter, write_hdf5
 
 h5py = pytest.importorskip("h5py")
 
@@ -146,7 +146,7 @@ def test_damaged_gzip_chunk_names_its_offset(tmp_path):
 
 
 def test_open_events_dispatches_here(tmp_path):
-    from ultrafine.blocks.io import open_events
+    from ultrafine.drivers.eventfiles import open_events
 
     ev = events(1000)
     write_hdf5(tmp_path / "a.h5", [ev], 1280, 720)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from ._common import TRIGGER_DTYPE, geometry_error, unknown_word_error
 from .evt3_vectors import EVENTS_PER_WORD
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..messages.events import EVENT_DTYPE
+from ..event_records import EVENT_DTYPE
 from ._common import TRIGGER_DTYPE
 from .aedat4_codec import decompressor
 from .aedat4_flatbuffer import FlatBufferError, root

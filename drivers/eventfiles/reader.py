@@ -1,10 +1,10 @@
 """Open an event file of any known format and iterate over its events chunk by chunk.
 
 ``FORMATS`` is the dispatch table: each entry names a format, the suffixes it owns, the magic
-bytes its files start with, and its opener (``"module:function"``, imported only when used, so
-a format whose optional dependency is missing still gives a clear error). A file's suffix picks
-the entry; magic bytes that contradict the suffix are a clear error, and a file with an unknown
-suffix is recognised by its magic bytes alone.
+bytes its files start with, and its opener (``"module:function"`` of this package, imported
+only when used, so a format whose optional dependency is missing still gives a clear error).
+A file's suffix picks the entry; magic bytes that contradict the suffix are a clear error, and
+a file with an unknown suffix is recognised by its magic bytes alone.
 """
 
 from __future__ import annotations
@@ -38,21 +38,13 @@ class Format:
 
 
 FORMATS = [
-    Format("RAW", (".raw",), b"%", "ultrafine.blocks.io.raw_reader:RawReader"),
-    Format("DAT", (".dat",), b"%", "ultrafine.blocks.io.dat:DatReader"),
-    Format("NPY", (".npy",), b"\x93NUMPY", "ultrafine.blocks.io.npy_reader:NpyReader", "events"),
-    Format("NPZ", (".npz",), b"PK", "ultrafine.blocks.io.npy_reader:NpzReader", "events"),
-    Format("CSV", (".csv",), None, "ultrafine.blocks.io.csv_reader:CsvReader", "lines"),
-    Format(
-        "HDF5",
-        (".hdf5", ".h5"),
-        b"\x89HDF\r\n\x1a\n",
-        "ultrafine.blocks.io.hdf5:open_hdf5",
-        "events",
-    ),
-    Format(
-        "AEDAT4", (".aedat4",), b"#!AER-DAT4", "ultrafine.blocks.io.aedat4:open_aedat4", "events"
-    ),
+    Format("RAW", (".raw",), b"%", "raw_reader:RawReader"),
+    Format("DAT", (".dat",), b"%", "dat:DatReader"),
+    Format("NPY", (".npy",), b"\x93NUMPY", "npy_reader:NpyReader", "events"),
+    Format("NPZ", (".npz",), b"PK", "npy_reader:NpzReader", "events"),
+    Format("CSV", (".csv",), None, "csv_reader:CsvReader", "lines"),
+    Format("HDF5", (".hdf5", ".h5"), b"\x89HDF\r\n\x1a\n", "hdf5:open_hdf5", "events"),
+    Format("AEDAT4", (".aedat4",), b"#!AER-DAT4", "aedat4:open_aedat4", "events"),
 ]
 
 
@@ -102,7 +94,7 @@ def detect_format(path) -> Format:
 def _opener(fmt: Format, path: Path):
     module, _, name = fmt.opener.partition(":")
     try:
-        return getattr(importlib.import_module(module), name)
+        return getattr(importlib.import_module(f"{__package__}.{module}"), name)
     except ImportError as exc:
         raise EventFileError(
             path, None, f"cannot read {fmt.name} files here: {exc} (a missing optional package?)"
@@ -128,7 +120,7 @@ def open_events(path, chunk_bytes: int = DEFAULT_CHUNK_BYTES) -> EventFileReader
 
 def read_all(path, chunk_bytes: int = DEFAULT_CHUNK_BYTES) -> np.ndarray:
     """All of a file's events in one array (for small files and tests)."""
-    from ..messages.events import EVENT_DTYPE
+    from ..event_records import EVENT_DTYPE
 
     with open_events(path, chunk_bytes) as reader:
         parts = list(reader)
