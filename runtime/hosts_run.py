@@ -42,7 +42,7 @@ def run_host(
     """Run the blocks of ``host``; write run.json and metrics.json for this host."""
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     wall0 = time.perf_counter()
-    recorder = None
+    recorder, refused = None, {}
     link = HostLink(graph, host)
     if graph.record is not None and (record or graph.hosts[host].record):
         from .recording_remote import RemoteRecorder
@@ -98,7 +98,7 @@ def run_host(
     finally:
         link.close()
         if recorder is not None:
-            recorder.close()
+            refused = recorder.close()
     problems += [f for r in reports for f in r["failures"]]
     status = "failed" if problems else ("stopped" if flag.reason else "ok")
     wall_s = time.perf_counter() - wall0
@@ -110,5 +110,7 @@ def run_host(
         clock_offset_ms=state.get("clock_offset_ns", 0) / 1e6,
         t0_wall_ns=state.get("t0_wall_ns"),
     )
+    if refused:  # foreign messages on a recorded topic, by topic (docs/recording.md)
+        run["recording_refused"] = refused
     _write_json(out_dir / "run.json", run)
     return RunOutcome(1 if status == "failed" else 0, run, out_dir)

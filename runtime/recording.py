@@ -75,6 +75,7 @@ class Recorder:
         self.flush_s = flush_s
         self.foxglove = foxglove  # also a JSON mirror of each message, on topic + "/json"
         self.messages = 0
+        self.refused: dict[str, int] = {}  # topic -> messages of a type or version not its own
         self._flusher = threading.Thread(target=self._flush_loop, daemon=True, name="recorder")
         self._flusher.start()
 
@@ -109,20 +110,28 @@ class Recorder:
             mirror = recording_json.mirror(msg)
             self._append(topic + JSON_SUFFIX, type(msg), mirror, log_time_us, as_json=True)
 
-    def write_encoded(self, topic: str, payload: bytes, log_time_us: int | None) -> None:
+    def write_encoded(self, topic: str, payload: bytes, log_time_us: int | None) -> bool:
         """Append an encoded message (from the transport); its header names its type, and
-        its ``t_us`` is the log time when ``log_time_us`` is None."""
+        its ``t_us`` is the log time when ``log_time_us`` is None. A message of a type this
+        process does not know, or of another version than its class (a foreign peer's), is
+        refused and counted in ``refused``: its channel's schema could not describe it.
+        Returns whether it was written."""
         header = decode_header(payload)
+        cls = _known_class(header)
+        if cls is None:
+            with self._lock:
+                self.refused[topic] = self.refused.get(topic, 0) + 1
+            return False
         if log_time_us is None:
             fields = header["fields"] if isinstance(header["fields"], dict) else {}
             log_time_us = fields.get("t_us", 0)
             if isinstance(log_time_us, bool) or not isinstance(log_time_us, int):
                 raise WireError(f"t_us must be an integer, got {log_time_us!r}")
-        cls = message_type(header["type"])
         self._append(topic, cls, payload, log_time_us)
         if self.foxglove:
             mirror = recording_json.mirror(decode(payload))
             self._append(topic + JSON_SUFFIX, cls, mirror, log_time_us, as_json=True)
+        return True
 
     def _append(
         self, topic: str, cls: type[Message], payload: bytes, log_time_us: int, as_json=False
@@ -154,9 +163,21 @@ class Recorder:
             if self._closed.is_set():
                 return
             self._closed.set()
+            if self.refused:  # in the file too: a reader sees what it does not hold
+                counts = {topic: str(n) for topic, n in sorted(self.refused.items())}
+                self._writer.add_metadata("ultrafine.refused", counts)
             self._writer.finish()
             self._file.close()
         self._flusher.join(timeout=1.0)
+
+
+def _known_class(header: dict) -> type[Message] | None:
+    """The class of an encoded message's header, if it is ours in the same version."""
+    try:
+        cls = message_type(header["type"])
+    except (KeyError, TypeError):
+        return None
+    return cls if header["version"] == cls.VERSION else None
 
 
 def open_recorder(graph: Any, out_dir: Path) -> Recorder:

@@ -43,14 +43,22 @@ class RemoteRecorder:
     def _receiver(self, topic: str):
         def receive(payload: bytes) -> None:  # on a zenoh thread; the recorder has a lock
             try:
-                self.recorder.write_encoded(topic, payload, None)
-            except (WireError, KeyError) as exc:
+                written = self.recorder.write_encoded(topic, payload, None)
+                if not written and self.recorder.refused.get(topic) == 1:
+                    print(
+                        f"ultrafine: recorder refuses messages on {topic} of a type or version "
+                        "not its own (counted in run.json's recording_refused)",
+                        file=sys.stderr,
+                    )
+            except WireError as exc:
                 print(
                     f"ultrafine: recorder dropped a bad message on {topic}: {exc}", file=sys.stderr
                 )
 
         return receive
 
-    def close(self) -> None:
+    def close(self) -> dict[str, int]:
+        """Stop and write the summary; the messages refused, by topic."""
         self.transport.close()  # no more callbacks, then the summary
         self.recorder.close()
+        return dict(self.recorder.refused)

@@ -75,7 +75,7 @@ def run_graph(
     progress = ProgressLine(stream, enabled=not quiet and stream.isatty())
     wall0 = time.perf_counter()
     problems: list[str] = []
-    restarts = None
+    restarts, refused = None, {}
     if len(graph.processes) == 1:
         reports, user_stop = _run_here(graph, out_dir, progress, problems, handler_deadline_ms)
     else:
@@ -99,7 +99,7 @@ def run_graph(
                 )
         finally:
             if recorder is not None:
-                recorder.close()
+                refused = recorder.close()
         user_stop = flag.reason
     progress.close()
     wall_s = time.perf_counter() - wall0
@@ -116,7 +116,9 @@ def run_graph(
         run["links"] = links
     if restarts is not None and restarts.events:  # processes that died (fault row 12)
         run["restarts"] = restarts.events
-    if links or "restarts" in run:
+    if refused:  # foreign messages on a recorded topic, by topic (docs/recording.md)
+        run["recording_refused"] = refused
+    if links or "restarts" in run or refused:
         _write_json(out_dir / "run.json", run)
     return RunOutcome(1 if status == "failed" else 0, run, out_dir)
 

@@ -18,7 +18,7 @@ from ultrafine.runtime.recording_read import RecordingError, read_messages, scan
 from ultrafine.runtime.runner import run_graph
 from ultrafine.runtime.wire import decode, encode
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 
 GRAPH = """
 name: rec
@@ -208,3 +208,24 @@ def test_a_mirror_drops_big_arrays_and_writes_nan_as_null():
     assert json.loads(small) == {"t_us": 3, "values": [1.0, None]}
     assert json.loads(mirror(Vector(t_us=3, values=np.zeros(1000)))) == {"t_us": 3}
     assert b"NaN" not in mirror(Scalar(t_us=0, value=float("nan")))
+
+
+def test_messages_of_a_foreign_version_or_type_are_refused_and_counted(tmp_path):
+    path = tmp_path / "r.mcap"
+    recorder = Recorder(path, flush_s=60.0)
+    ours = bytes(encode(Scalar(t_us=10, value=1.0)))
+    # the header is JSON: a foreign peer's Scalar of version 2, and a type we do not know
+    foreign = ours.replace(b'"version":%d,' % Scalar.VERSION, b'"version":2,')
+    unknown = ours.replace(b"ultrafine/Scalar", b"ultrafine/Scalaz")
+    assert foreign != ours and unknown != ours
+    assert recorder.write_encoded("a.out", ours, None) is True
+    assert recorder.write_encoded("a.out", foreign, None) is False
+    assert recorder.write_encoded("a.out", unknown, None) is False
+    assert recorder.write_encoded("b.out", foreign, None) is False
+    recorder.close()
+    assert recorder.refused == {"a.out": 2, "b.out": 1}
+    got = list(read_messages(path))
+    assert [(m.topic, decode(m.data).value) for m in got] == [("a.out", 1.0)]
+    with open(path, "rb") as f:
+        metadata = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    assert metadata["ultrafine.refused"] == {"a.out": "2", "b.out": "1"}
