@@ -1,22 +1,6 @@
-"""Hardware I/O: the CANopen stage driver and its simulated drive (python-can lives here).
+"""The outside world: cameras, the CANopen stage driver and its simulated drive, event files.
 
-Blocks use these classes and never import python-can or canopen themselves.
+python-can, canopen and the camera SDKs are imported here only, and only by the module that
+needs them: import ``ultrafine.drivers.canopen_stage`` for the stage, ``ultrafine.drivers.
+eventfiles`` for the file formats. Nothing here imports the framework or the blocks.
 """
-
-from .canopen_stage import (
-    CanopenStage,
-    StageBusConfig,
-    StageBusError,
-    StageSnapshot,
-    check_interface,
-)
-from .sim_drive import SimDrive
-
-__all__ = [
-    "CanopenStage",
-    "SimDrive",
-    "StageBusConfig",
-    "StageBusError",
-    "StageSnapshot",
-    "check_interface",
-]

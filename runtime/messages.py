@@ -4,7 +4,10 @@ A message is a frozen, keyword-only dataclass deriving from :class:`Message`.
 Every message carries ``t_us``: the graph time (integer microseconds) at which
 its content is valid. Fields may be ``int``, ``float``, ``bool``, ``str``,
 JSON-able lists and dicts, or ``numpy.ndarray`` (any dtype, structured ones
-included); :mod:`ultrafine.runtime.wire` encodes them without pickle.
+included); :mod:`ultrafine.runtime.wire` encodes them without pickle. A field is
+declared with :func:`scalar` or :func:`array`, which give its meaning (and an array's
+dtype and shape) to the published schemas (``ultrafine messages``, docs/messages.md);
+its unit follows from its name's suffix (``_px``, ``_us``, ``_um``, ...).
 
 Each message class has a language-neutral ``TYPE_NAME`` (default
 ``"<module short name>/<ClassName>"``) and an integer ``VERSION``: both travel
@@ -21,6 +24,19 @@ from typing import Any, ClassVar
 _REGISTRY: dict[str, type[Message]] = {}
 
 
+def scalar(default: Any, doc: str, unit: str | None = None) -> Any:
+    """A field holding one JSON value (number, bool, string, list, dict): its default and
+    meaning; ``unit`` only where the name's suffix does not say it."""
+    return dataclasses.field(default=default, metadata={"doc": doc, "unit": unit})
+
+
+def array(dtype: Any, shape: str, doc: str, unit: str | None = None) -> Any:
+    """A numpy array field (default None): the dtype it is sent with, its shape in symbols
+    (``"(n,)"``, ``"(2, 2)"``) and its meaning."""
+    meta = {"doc": doc, "unit": unit, "dtype": dtype, "shape": shape}
+    return dataclasses.field(default=None, metadata=meta)
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Message:
     """Base of every message. ``t_us`` is graph time in microseconds."""
@@ -28,7 +44,7 @@ class Message:
     TYPE_NAME: ClassVar[str] = "ultrafine/Message"
     VERSION: ClassVar[int] = 1
 
-    t_us: int = 0
+    t_us: int = scalar(0, "graph time at which the content is valid")
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -84,26 +100,26 @@ def message(cls: type) -> type:
 class Scalar(Message):
     """One number sampled at ``t_us`` (test signals, controller outputs, metrics streams)."""
 
-    value: float = 0.0
+    value: float = scalar(0.0, "the sample", unit="")
 
 
 @message
 class Vector(Message):
     """A small float vector sampled at ``t_us`` (e.g. a 2-axis command)."""
 
-    values: Any = None  # numpy.ndarray of float64
+    values: Any = array("<f8", "(n,)", "the samples", unit="")
 
 
 @message
 class Text(Message):
     """A line of text (logs, status)."""
 
-    text: str = ""
+    text: str = scalar("", "the line")
 
 
 @message
 class Blob(Message):
     """Raw bytes as a uint8 array: benchmarks and opaque payloads."""
 
-    data: Any = None  # numpy.ndarray of uint8
-    sent_ns: int = 0  # sender's monotonic clock, for latency measurements
+    data: Any = array("|u1", "(n,)", "the bytes")
+    sent_ns: int = scalar(0, "the sender's monotonic clock, for latency measurements")

@@ -37,7 +37,8 @@ class WireError(ValueError):
     """A payload that is not a valid ultrafine message; says what and at which byte."""
 
 
-def _dtype_to_json(dtype: np.dtype) -> Any:
+def dtype_to_json(dtype: np.dtype) -> Any:
+    """A dtype as the header writes it: a type string, or a record's names and formats."""
     if dtype.fields is None:
         if dtype.hasobject:
             raise WireError(f"object arrays cannot be encoded (dtype {dtype})")
@@ -97,7 +98,7 @@ def encode(msg: Message) -> bytearray:
         offset = _align(_PREFIX.size + header_len_guess)
         for name, arr in arrays:
             array_specs[name] = {
-                "dtype": _dtype_to_json(arr.dtype),
+                "dtype": dtype_to_json(arr.dtype),
                 "shape": list(arr.shape),
                 "offset": offset,
                 "nbytes": arr.nbytes,

@@ -71,7 +71,7 @@ def _run(pair: VethPair, work: Path, name: str, duration_s: float, source: dict)
     _graph(graph, duration_s, source, name)
     procs = []
     for side, host in enumerate(("jetson", "desktop")):
-        cmd = pair.exec_prefix(side) + [sys.executable, "-m", "ultrafine.runtime.cli", "run"]
+        cmd = pair.exec_prefix(side) + [sys.executable, "-m", "ultrafine.tools.cli", "run"]
         cmd += [str(graph), "--host", host, "--quiet", "--out", str(work / f"{name}-{host}")]
         procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT))
     try:

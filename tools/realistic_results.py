@@ -40,7 +40,7 @@ STRETCHES = 5
 
 def run(out_dir: Path, sets: dict[str, Any]) -> Path:
     """``ultrafine run`` the graph into ``out_dir``; raise with its stderr on failure."""
-    cmd = [sys.executable, "-m", "ultrafine.runtime.cli", "run", str(GRAPH), "--out", str(out_dir)]
+    cmd = [sys.executable, "-m", "ultrafine.tools.cli", "run", str(GRAPH), "--out", str(out_dir)]
     for k, v in sets.items():
         cmd += ["--set", f"{k}={v}"]
     done = subprocess.run(cmd, capture_output=True, text=True)

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from ultrafine.drivers.event_records import EVENT_DTYPE, empty_events
-from ultrafine.runtime.messages import Message, message
+from ultrafine.runtime.messages import Message, array, message, scalar
 
 # the record itself is the drivers' (drivers/event_records.py), re-exported for the blocks
 __all__ = ["EVENT_DTYPE", "EventPacket", "TimeBase", "empty_events"]
@@ -21,11 +21,14 @@ class EventPacket(Message):
     still says that nothing happened in its window: a quiet sensor is not a lost one.
     """
 
-    t_start_us: int = 0
-    t_end_us: int = 0
-    width: int = 1280
-    height: int = 720
-    events: Any = None  # numpy array of EVENT_DTYPE
+    t_start_us: int = scalar(0, "start of the window (inclusive), sensor time")
+    t_end_us: int = scalar(0, "end of the window (exclusive), sensor time")
+    width: int = scalar(1280, "sensor width", unit="px")
+    height: int = scalar(720, "sensor height", unit="px")
+    events: Any = array(
+        EVENT_DTYPE, "(n,)", "the events, by time: x column and y row (px), p polarity "
+        "(1 ON, 0 OFF), t time (us)"
+    )
 
     def __len__(self) -> int:
         return 0 if self.events is None else len(self.events)
@@ -38,8 +41,8 @@ class TimeBase(Message):
     file's times are re-stamped to start near graph time 0; results written for the user
     go back to the file's own times with this."""
 
-    offset_us: int = 0
-    speed: float = 1.0
+    offset_us: int = scalar(0, "the file time at graph time 0")
+    speed: float = scalar(1.0, "file seconds per graph second")
 
     def file_time_us(self, graph_us):
         """The file time (us, int64) of graph time(s) ``graph_us``."""

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from ultrafine.runtime.messages import Message, message
+from ultrafine.runtime.messages import Message, array, message, scalar
 
 
 @message
@@ -17,12 +17,12 @@ class HarmonicModel(Message):
     the estimator's refinements so far.
     """
 
-    freqs_hz: Any = None
-    cos_x_px: Any = None
-    sin_x_px: Any = None
-    cos_y_px: Any = None
-    sin_y_px: Any = None
-    updates: int = 0
+    freqs_hz: Any = array("<f8", "(k,)", "the harmonics' frequencies")
+    cos_x_px: Any = array("<f8", "(k,)", "cosine amplitude of each harmonic along x")
+    sin_x_px: Any = array("<f8", "(k,)", "sine amplitude of each harmonic along x")
+    cos_y_px: Any = array("<f8", "(k,)", "cosine amplitude of each harmonic along y")
+    sin_y_px: Any = array("<f8", "(k,)", "sine amplitude of each harmonic along y")
+    updates: int = scalar(0, "the estimator's refinements so far")
 
     def at(self, t_s: float) -> tuple[float, float, float, float]:
         """(x_px, y_px, vx_px_s, vy_px_s) of the modelled motion at graph time ``t_s``."""

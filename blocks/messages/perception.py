@@ -6,18 +6,19 @@ from typing import Any
 
 import numpy as np
 
-from ultrafine.runtime.messages import Message, message
+from ultrafine.drivers.event_records import EVENT_DTYPE
+from ultrafine.runtime.messages import Message, array, message, scalar
 
 
 @message
 class EventBatch(Message):
     """The events with ``t_start_us <= t < t_end_us`` (EVENT_DTYPE, sorted by time)."""
 
-    t_start_us: int = 0
-    t_end_us: int = 0
-    width: int = 1280
-    height: int = 720
-    events: Any = None
+    t_start_us: int = scalar(0, "start of the window (inclusive), sensor time")
+    t_end_us: int = scalar(0, "end of the window (exclusive), sensor time")
+    width: int = scalar(1280, "sensor width", unit="px")
+    height: int = scalar(720, "sensor height", unit="px")
+    events: Any = array(EVENT_DTYPE, "(n,)", "the window's events, by time (as EventPacket's)")
 
 
 @message
@@ -29,15 +30,15 @@ class EventFrame(Message):
     full image for OpenCV or display.
     """
 
-    t_start_us: int = 0
-    t_end_us: int = 0
-    width: int = 1280
-    height: int = 720
-    x: Any = None  # uint16
-    y: Any = None  # uint16
-    count: Any = None  # uint32
-    on_count: Any = None  # uint32
-    t_mean_us: Any = None  # float64
+    t_start_us: int = scalar(0, "start of the window (inclusive)")
+    t_end_us: int = scalar(0, "end of the window (exclusive)")
+    width: int = scalar(1280, "sensor width", unit="px")
+    height: int = scalar(720, "sensor height", unit="px")
+    x: Any = array("<u2", "(n,)", "column of each pixel that saw events", unit="px")
+    y: Any = array("<u2", "(n,)", "row of each pixel that saw events", unit="px")
+    count: Any = array("<u4", "(n,)", "events at the pixel")
+    on_count: Any = array("<u4", "(n,)", "ON events at the pixel")
+    t_mean_us: Any = array("<f8", "(n,)", "mean time of the pixel's events")
 
     def __len__(self) -> int:
         return 0 if self.x is None else len(self.x)
@@ -57,16 +58,16 @@ class StarList(Message):
     time of its events (where the star was, on average, during the window).
     """
 
-    t_start_us: int = 0
-    t_end_us: int = 0
-    x_px: Any = None
-    y_px: Any = None
-    weight: Any = None
-    n_pixels: Any = None
-    sigma_major_px: Any = None
-    sigma_minor_px: Any = None
-    t_mean_us: Any = None
-    rejected: int = 0  # blobs refused as hot pixels or streaks
+    t_start_us: int = scalar(0, "start of the window (inclusive)")
+    t_end_us: int = scalar(0, "end of the window (exclusive)")
+    x_px: Any = array("<f8", "(n,)", "sub-pixel centroid, column")
+    y_px: Any = array("<f8", "(n,)", "sub-pixel centroid, row")
+    weight: Any = array("<f8", "(n,)", "events behind the centroid")
+    n_pixels: Any = array("<i4", "(n,)", "pixels of the blob")
+    sigma_major_px: Any = array("<f8", "(n,)", "the blob's spread along its major axis")
+    sigma_minor_px: Any = array("<f8", "(n,)", "the blob's spread along its minor axis")
+    t_mean_us: Any = array("<f8", "(n,)", "mean time of the blob's events")
+    rejected: int = scalar(0, "blobs refused as hot pixels or streaks")
 
     def __len__(self) -> int:
         return 0 if self.x_px is None else len(self.x_px)
@@ -85,20 +86,20 @@ class TranslationEstimate(Message):
     acquiring or lost). ``cov_px2`` is the 2x2 covariance of (x_px, y_px).
     """
 
-    valid: bool = False
-    x_px: float = 0.0
-    y_px: float = 0.0
-    cov_px2: Any = None
-    state: str = "acquiring"
-    origin_t_us: int = 0
-    origin_start_us: int = 0  # the window the map was taken from (latency corrected)
-    origin_end_us: int = 0
-    inliers: int = 0
-    residual_px: float = 0.0
-    detections: int = 0
-    map_stars: int = 0
-    roll_rad: float = 0.0
-    t_end_us: int = 0  # end of the window the estimate came from
+    valid: bool = scalar(False, "an estimate exists (false while acquiring or lost)")
+    x_px: float = scalar(0.0, "the field's translation along x since the map origin")
+    y_px: float = scalar(0.0, "the field's translation along y since the map origin")
+    cov_px2: Any = array("<f8", "(2, 2)", "covariance of (x_px, y_px)")
+    state: str = scalar("acquiring", "acquiring, tracking or lost")
+    origin_t_us: int = scalar(0, "the map origin's time")
+    origin_start_us: int = scalar(0, "start of the window the map was taken from")
+    origin_end_us: int = scalar(0, "end of the window the map was taken from")
+    inliers: int = scalar(0, "detections matched to map stars")
+    residual_px: float = scalar(0.0, "RMS residual of the matched stars")
+    detections: int = scalar(0, "stars detected in the window")
+    map_stars: int = scalar(0, "stars in the map")
+    roll_rad: float = scalar(0.0, "the field's rotation about the boresight")
+    t_end_us: int = scalar(0, "end of the window the estimate came from")
 
 
 @message
@@ -107,11 +108,11 @@ class FilterState(TranslationEstimate):
     px/s, and the 4x4 covariance of [px py vx vy]; ``gated`` when the last measurement was
     refused as an outlier."""
 
-    vx_px_s: float = 0.0
-    vy_px_s: float = 0.0
-    state_cov: Any = None
-    gated: bool = False
-    gated_total: int = 0
+    vx_px_s: float = scalar(0.0, "the field's velocity along x")
+    vy_px_s: float = scalar(0.0, "the field's velocity along y")
+    state_cov: Any = array("<f8", "(4, 4)", "covariance of [x y vx vy]", unit="px, px/s")
+    gated: bool = scalar(False, "the last measurement was refused as an outlier")
+    gated_total: int = scalar(0, "measurements refused so far")
 
 
 @message
@@ -121,9 +122,9 @@ class TrackerMap(Message):
     matched, the detection it was matched to (``match_*_px``; NaN when unmatched).
     ``t_end_us`` is the end of the window (the StarList's)."""
 
-    t_end_us: int = 0
-    state: str = "acquiring"
-    x_px: Any = None  # float64 per map star
-    y_px: Any = None
-    match_x_px: Any = None  # float64, NaN where the map star was not matched
-    match_y_px: Any = None
+    t_end_us: int = scalar(0, "end of the window")
+    state: str = scalar("acquiring", "the tracker's state")
+    x_px: Any = array("<f8", "(m,)", "each map star on the sensor now, column")
+    y_px: Any = array("<f8", "(m,)", "each map star on the sensor now, row")
+    match_x_px: Any = array("<f8", "(m,)", "the detection matched to it, column; NaN if none")
+    match_y_px: Any = array("<f8", "(m,)", "the detection matched to it, row; NaN if none")

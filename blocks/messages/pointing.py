@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ultrafine.runtime.messages import Message, message
+from ultrafine.runtime.messages import Message, array, message, scalar
 
 
 @message
@@ -18,15 +18,15 @@ class DriftSamples(Message):
     Between samples the drift is linear, except at ``jumps_us``.
     """
 
-    t_start_us: int = 0
-    t_end_us: int = 0
-    times_us: Any = None  # int64 array
-    x_arcsec: Any = None  # float64 arrays, one value per time
-    y_arcsec: Any = None
-    nominal_x_arcsec: Any = None
-    nominal_y_arcsec: Any = None
-    jumps_us: Any = None  # int64 times where the drift steps; a sample 1 us before holds the
-    # old value, so interpolating between samples keeps the step sharp
+    t_start_us: int = scalar(0, "start of the samples' span (inclusive)")
+    t_end_us: int = scalar(0, "end of the samples' span (exclusive)")
+    times_us: Any = array("<i8", "(n,)", "sample times")
+    x_arcsec: Any = array("<f8", "(n,)", "drift along x, jitter included")
+    y_arcsec: Any = array("<f8", "(n,)", "drift along y, jitter included")
+    nominal_x_arcsec: Any = array("<f8", "(n,)", "drift along x without jitter")
+    nominal_y_arcsec: Any = array("<f8", "(n,)", "drift along y without jitter")
+    # a sample 1 us before a jump holds the old value: interpolation keeps the step sharp
+    jumps_us: Any = array("<i8", "(k,)", "times where the drift steps")
 
 
 @message
@@ -39,11 +39,11 @@ class PointingTruth(Message):
     the simulator applied. ``stars_in_view`` counts stars whose image is on the sensor.
     """
 
-    times_us: Any = None  # int64 array
-    x_px: Any = None
-    y_px: Any = None
-    nominal_x_px: Any = None
-    nominal_y_px: Any = None
-    stage_x_um: Any = None
-    stage_y_um: Any = None
-    stars_in_view: int = 0
+    times_us: Any = array("<i8", "(n,)", "sample times")
+    x_px: Any = array("<f8", "(n,)", "the field's true translation along x, jitter included")
+    y_px: Any = array("<f8", "(n,)", "the field's true translation along y, jitter included")
+    nominal_x_px: Any = array("<f8", "(n,)", "the translation along x without jitter")
+    nominal_y_px: Any = array("<f8", "(n,)", "the translation along y without jitter")
+    stage_x_um: Any = array("<f8", "(n,)", "the stage position the simulator applied, x")
+    stage_y_um: Any = array("<f8", "(n,)", "the stage position the simulator applied, y")
+    stars_in_view: int = scalar(0, "stars whose image is on the sensor")

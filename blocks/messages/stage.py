@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ultrafine.runtime.messages import Message, message
+from ultrafine.runtime.messages import Message, message, scalar
 
 
 @message
@@ -13,9 +13,9 @@ class StageState(Message):
     flags (bit field defined by the stage blocks).
     """
 
-    x_um: float = 0.0
-    y_um: float = 0.0
-    status: int = 0
+    x_um: float = scalar(0.0, "actual position along the sensor's x axis")
+    y_um: float = scalar(0.0, "actual position along the sensor's y axis")
+    status: int = scalar(0, "flags: 1 moving, 2 x limit, 4 y limit, 8 fault, 16 hold, 32 recentre")
 
 
 @message
@@ -35,12 +35,12 @@ class StageCommand(Message):
 
     VERSION = 3
 
-    x_um: float = 0.0
-    y_um: float = 0.0
-    seq: int = 0
-    vx_um_s: float = 0.0
-    vy_um_s: float = 0.0
-    ttl_ms: float = 0.0
+    x_um: float = scalar(0.0, "absolute target along x")
+    y_um: float = scalar(0.0, "absolute target along y")
+    seq: int = scalar(0, "command number, +1 per command (1 after a controller's restart)")
+    vx_um_s: float = scalar(0.0, "the target's velocity along x between commands")
+    vy_um_s: float = scalar(0.0, "the target's velocity along y between commands")
+    ttl_ms: float = scalar(0.0, "time to live from t_us; 0: never expires")
 
 
 class CommandOrder:
@@ -75,8 +75,8 @@ class StepGain(Message):
     left them (the stage needs an operator), ``detected``: it is off 1 by more than the
     estimator's tolerance."""
 
-    gain_x: float = 1.0
-    gain_y: float = 1.0
-    detected: bool = False
-    out_of_bounds: bool = False
-    samples: int = 0
+    gain_x: float = scalar(1.0, "true motion over reported motion along x")
+    gain_y: float = scalar(1.0, "true motion over reported motion along y")
+    detected: bool = scalar(False, "the gain is off 1 by more than the tolerance")
+    out_of_bounds: bool = scalar(False, "the raw estimate left the bounds")
+    samples: int = scalar(0, "moves behind the estimate")

@@ -11,13 +11,13 @@ from __future__ import annotations
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand, StageState
 from ultrafine.blocks.stage.command_ttl import CommandTtl
 from ultrafine.blocks.stage.limit_hold import LimitHold
-from ultrafine.drivers import (
+from ultrafine.drivers.canopen_stage import (
     CanopenStage,
-    SimDrive,
     StageBusConfig,
     StageBusError,
     check_interface,
 )
+from ultrafine.drivers.sim_drive import SimDrive
 from ultrafine.drivers.stage_models import (
     STATUS_FAULT,
     STATUS_HOLD,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from ultrafine.drivers import CanopenStage
+from ultrafine.drivers.canopen_stage import CanopenStage
 
 
 def wait_for(predicate, timeout_s: float = 3.0, what: str = "condition") -> None:

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from ultrafine.drivers import CanopenStage, SimDrive, StageBusConfig
+from ultrafine.drivers.canopen_stage import CanopenStage, StageBusConfig
+from ultrafine.drivers.sim_drive import SimDrive
 
 sys.path.insert(0, str(Path(__file__).parent))  # can_rig, under --import-mode=importlib
 

@@ -11,8 +11,9 @@ import time
 import pytest
 from can_rig import keep_commanding, wait_for
 
-from ultrafine.drivers import CanopenStage, SimDrive, StageBusConfig
 from ultrafine.drivers import cia402 as c
+from ultrafine.drivers.canopen_stage import CanopenStage, StageBusConfig
+from ultrafine.drivers.sim_drive import SimDrive
 
 _names = itertools.count()
 

@@ -8,7 +8,7 @@ import pytest
 
 from ultrafine.blocks.messages.stage import StageCommand
 from ultrafine.blocks.stage.can_stage import CanStage
-from ultrafine.drivers import StageBusError
+from ultrafine.drivers.canopen_stage import StageBusError
 from ultrafine.drivers.stage_models import (
     STATUS_FAULT,
     STATUS_HOLD,

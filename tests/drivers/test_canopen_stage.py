@@ -8,8 +8,8 @@ import time
 import pytest
 from can_rig import keep_commanding, wait_for
 
-from ultrafine.drivers import CanopenStage, StageBusConfig, StageBusError
 from ultrafine.drivers import cia402 as c
+from ultrafine.drivers.canopen_stage import CanopenStage, StageBusConfig, StageBusError
 
 OE = (c.OPERATION_ENABLED, c.OPERATION_ENABLED)
 

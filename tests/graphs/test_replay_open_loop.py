@@ -15,7 +15,7 @@ import pytest
 from event_fixtures import EVENTS as FIXTURES
 from event_fixtures import need
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 DURATION = "duration_s=4"
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 from ultrafine.runtime.link_netns import ADDRESSES, VethPair
 from ultrafine.runtime.recording_read import RecordingError, read_messages
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 JETSON_IP, DESKTOP_IP = ADDRESSES
 _count = itertools.count()
 

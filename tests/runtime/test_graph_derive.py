@@ -80,7 +80,7 @@ def test_a_value_the_rule_refuses_is_an_error_on_the_derive_line(tmp_path):
 
 
 def test_check_prints_what_the_closed_loop_rule_derived_and_its_warnings(repo):
-    cli = [sys.executable, "-m", "ultrafine.runtime.cli", "check"]
+    cli = [sys.executable, "-m", "ultrafine.tools.cli", "check"]
     graph = str(repo / "graphs/sim-closed-loop.yaml")
     out = subprocess.run(cli + [graph, "--set", "loop_hz=5"], capture_output=True,
                          text=True, timeout=120)  # fmt: skip

@@ -112,7 +112,7 @@ def test_event_packets_are_budgeted_from_the_event_rate(repo):
 @pytest.mark.parametrize("name", ["desktop-jetson", "desktop-jetson-hil"])
 def test_the_deployment_graphs_check(repo, name):
     r = subprocess.run(
-        [sys.executable, "-m", "ultrafine.runtime.cli", "check", str(repo / f"graphs/{name}.yaml")],
+        [sys.executable, "-m", "ultrafine.tools.cli", "check", str(repo / f"graphs/{name}.yaml")],
         capture_output=True,
         text=True,
         timeout=60,

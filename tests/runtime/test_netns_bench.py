@@ -23,7 +23,7 @@ def test_bench_link_measures_latency_and_throughput(tmp_path):
         [
             sys.executable,
             "-m",
-            "ultrafine.runtime.cli",
+            "ultrafine.tools.cli",
             "bench",
             "link",
             "--quick",

@@ -17,7 +17,7 @@ import ultrafine.runtime.messages  # noqa: F401 - registers Scalar for decode
 from ultrafine.runtime.recording_read import read_messages
 from ultrafine.runtime.wire import decode
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 
 
 def ultrafine(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:

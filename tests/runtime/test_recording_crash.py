@@ -19,7 +19,7 @@ from ultrafine.runtime.messages import Blob
 from ultrafine.runtime.recording_read import RecordingError, read_messages, scan
 from ultrafine.runtime.wire import decode
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 FLUSH_S = 0.5
 
 GRAPH = """

@@ -9,7 +9,7 @@ import sys
 from ultrafine.runtime.recording_read import read_messages
 from ultrafine.runtime.wire import decode
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 
 
 def test_a_two_process_run_records_ports_of_both_processes(tmp_path, repo):

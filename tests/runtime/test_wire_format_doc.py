@@ -1,6 +1,6 @@
 """docs/wire-format.md's example subscriber, run as it is against a live graph over zenoh.
 
-The graph runs in a subprocess (``python -m ultrafine.runtime.cli run --expose all``) with a
+The graph runs in a subprocess (``python -m ultrafine.tools.cli run --expose all``) with a
 fixed loopback endpoint; the script extracted from the doc runs in another subprocess with only
 zenoh, numpy and the standard library, and must decode every kind of message: a Scalar, a
 Vector, a Blob and a message with a structured-array field (``wire_blocks.StarTable``).
@@ -146,7 +146,7 @@ def test_the_doc_script_decodes_a_running_graph(tmp_path):
     try:
         with open(graph_err, "w") as err:
             graph_proc = subprocess.Popen(
-                [sys.executable, "-m", "ultrafine.runtime.cli", "run", str(graph)]
+                [sys.executable, "-m", "ultrafine.tools.cli", "run", str(graph)]
                 + ["--expose", "all", "--quiet", "--out", str(tmp_path / "run")],
                 cwd=tmp_path,
                 env=env,

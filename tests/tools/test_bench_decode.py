@@ -10,8 +10,8 @@ from event_fixtures import EVENTS, need
 from ultrafine.drivers.eventfiles import evt3
 from ultrafine.drivers.eventfiles.reader import read_all
 from ultrafine.drivers.eventfiles.writers import write_events
-from ultrafine.runtime.cli import main as cli_main
 from ultrafine.tools import bench_decode
+from ultrafine.tools.cli import main as cli_main
 
 
 def test_synthetic_stream_round_trips(tmp_path):

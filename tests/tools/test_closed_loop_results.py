@@ -8,8 +8,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from ultrafine.runtime.cli import BENCHES
 from ultrafine.tools import closed_loop_results as clr
+from ultrafine.tools.cli import BENCHES
 from ultrafine.tools.closed_loop_cells import PAPER_TABLE4, aggregate, axis_marks, cell_mark
 from ultrafine.tools.closed_loop_plots import ellipse_plot_svg, error_ellipse, error_time_svg
 from ultrafine.tools.closed_loop_report import render_markdown, summary_counts

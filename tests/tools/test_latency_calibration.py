@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from ultrafine.runtime.cli import main as cli
+from ultrafine.tools.cli import main as cli
 from ultrafine.tools.latency_calibration import CalibrationError, fit_lag, read_run
 
 

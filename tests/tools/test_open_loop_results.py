@@ -7,8 +7,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from ultrafine.runtime.cli import BENCHES
 from ultrafine.tools import open_loop_results as olr
+from ultrafine.tools.cli import BENCHES
 from ultrafine.tools.svg_plot import Panel, Series, plot_svg
 
 SVG = "{http://www.w3.org/2000/svg}"

@@ -158,7 +158,7 @@ def test_command_writes_report_figures_and_json_then_reuses_the_cache(tmp_path):
 
 
 def test_cli_verb_and_bad_arguments():
-    cmd = [sys.executable, "-m", "ultrafine.runtime.cli", "reproduce"]
+    cmd = [sys.executable, "-m", "ultrafine.tools.cli", "reproduce"]
     listed = subprocess.run([*cmd, "--list"], capture_output=True, text=True, timeout=60)
     assert listed.returncode == 0 and "closed_stepper10" in listed.stdout
     bad = subprocess.run([*cmd, "--only", "nope"], capture_output=True, text=True, timeout=60)

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 
 
 @pytest.mark.parametrize("graph", ["sim-closed-loop.yaml", "sim-closed-loop-v2.yaml"])

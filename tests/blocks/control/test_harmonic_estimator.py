@@ -118,7 +118,7 @@ def test_the_realistic_graph_learns_a_wheel_harmonic_and_cancels_it(repo, tmp_pa
     cmd = [
         sys.executable,
         "-m",
-        "ultrafine.runtime.cli",
+        "ultrafine.tools.cli",
         "run",
         str(repo / "graphs" / "sim-closed-loop-realistic.yaml"),
         "--set",

@@ -24,7 +24,7 @@ import pytest
 from ultrafine.blocks.monitor.recording_view import MONITOR_PORTS
 
 REPO = Path(__file__).resolve().parents[3]
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = [
     "--headless",

@@ -18,7 +18,7 @@ from ultrafine.runtime.runner import run_graph
 
 REPO = Path(__file__).resolve().parents[3]
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 DURATION_S = 3.0
 
 

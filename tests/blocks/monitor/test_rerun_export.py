@@ -15,7 +15,7 @@ from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.monitor.recording_view import RecordedRun
 from ultrafine.runtime.recording import Recorder
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 HAVE_RERUN = importlib.util.find_spec("rerun") is not None
 
 

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 KEYS = {
     "rmse_arcsec",
     "rmse_x_arcsec",

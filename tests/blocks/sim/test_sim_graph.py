@@ -11,7 +11,7 @@ import pytest
 
 from ultrafine.runtime.loader import GraphError, load_graph
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 
 
 def test_sim_events_reports_its_metrics(tmp_path, repo):

@@ -14,7 +14,7 @@ from ultrafine.drivers.eventfiles import EventFileError, open_events
 from ultrafine.drivers.eventfiles.evt21 import Evt21Decoder
 from ultrafine.drivers.eventfiles.reader import detect_format, read_all
 from ultrafine.drivers.eventfiles.writers import write_events
-from ultrafine.runtime.cli import main as cli_main
+from ultrafine.tools.cli import main as cli_main
 
 DAT = FIXTURES / "ncars_obj_004397_td.dat"
 

@@ -16,7 +16,7 @@ from ultrafine.drivers.eventfiles import EventFileError, open_events
 from ultrafine.drivers.eventfiles.evt3 import Evt3Decoder
 from ultrafine.drivers.eventfiles.raw_header import read_raw_header
 from ultrafine.drivers.eventfiles.reader import read_all
-from ultrafine.runtime.cli import main as cli_main
+from ultrafine.tools.cli import main as cli_main
 
 PEDESTRIANS = FIXTURES / "evt3_pedestrians_head.raw"
 GEN41 = FIXTURES / "evt3_gen41_sample.raw"

@@ -8,7 +8,7 @@ import re
 import subprocess
 import sys
 
-CLI = [sys.executable, "-m", "ultrafine.runtime.cli"]
+CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 
 
 def ultrafine(*args: str) -> subprocess.CompletedProcess:
@@ -163,7 +163,7 @@ def test_set_values_are_yaml_scalars_or_flow_collections():
 
 
 def test_help_description_names_every_command():
-    from ultrafine.runtime.cli import build_parser
+    from ultrafine.tools.cli import build_parser
 
     (commands,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
     assert {"run", "check", "blocks", "graph", "bench", "reproduce", "view", "inspect"} <= set(

@@ -1,5 +1,5 @@
-"""The ``ultrafine`` command line: run, check, blocks, graph, bench, calibrate, reproduce,
-view, inspect.
+"""The ``ultrafine`` command line: run, check, blocks, messages, graph, bench, calibrate,
+reproduce, view, inspect.
 
 Exit status: 0 success, 1 a run that failed (a block raised, a process died), 2 bad input
 (graph validation errors, bad arguments).
@@ -14,8 +14,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from .loader import GraphError, load_graph
-from .yamlsrc import parse_scalar
+from ultrafine.runtime.loader import GraphError, load_graph
+from ultrafine.runtime.yamlsrc import parse_scalar
 
 BENCHES = {
     "runtime": "ultrafine.tools.bench_runtime",
@@ -75,9 +75,9 @@ def _load(args: argparse.Namespace):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .progress import summary_table
-    from .results import default_out_dir
-    from .runner import run_graph
+    from ultrafine.runtime.progress import summary_table
+    from ultrafine.runtime.results import default_out_dir
+    from ultrafine.runtime.runner import run_graph
 
     graph = _load(args)
     if graph is None:
@@ -87,7 +87,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.host not in graph.hosts:
             known = ", ".join(graph.hosts) or "none: it has no hosts: section"
             return _usage_error(f"--host {args.host}: {args.graph} has hosts {known}")
-        from .hosts_run import run_host
+        from ultrafine.runtime.hosts_run import run_host
 
         outcome = run_host(graph, args.host, out_dir, wait_s=args.wait_s, record=bool(args.record))
     else:
@@ -98,7 +98,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             if not problem.startswith("block "):
                 print(f"ultrafine: {problem}", file=sys.stderr)
     elif not args.quiet:
-        from .link_stats import format_links
+        from ultrafine.runtime.link_stats import format_links
 
         print(summary_table(outcome.run, metrics) + format_links(outcome.run))
     print(f"results in {out_dir}")  # after the table, on its stream (with --quiet, alone)
@@ -127,7 +127,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_blocks(args: argparse.Namespace) -> int:
-    from .catalog import as_text, catalog
+    from ultrafine.runtime.catalog import as_text, catalog
 
     entries = catalog()
     if args.json:
@@ -137,8 +137,14 @@ def cmd_blocks(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_messages(args: argparse.Namespace) -> int:
+    from ultrafine.tools.message_catalog import main as messages_main
+
+    return messages_main(args.rest)
+
+
 def cmd_graph(args: argparse.Namespace) -> int:
-    from .diagram import to_dot, to_mermaid
+    from ultrafine.runtime.diagram import to_dot, to_mermaid
 
     graph = _load(args)
     if graph is None:
@@ -169,8 +175,8 @@ def _inspect_formats() -> list[str]:
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     if args.file.lower().endswith(".mcap"):  # a recording (docs/recording.md)
-        from .recording_inspect import main as inspect_recording
-        from .recording_read import RecordingError
+        from ultrafine.runtime.recording_inspect import main as inspect_recording
+        from ultrafine.runtime.recording_read import RecordingError
 
         try:
             print(inspect_recording(args.file, as_json=args.json), end="")
@@ -255,6 +261,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(fn=cmd_blocks)
 
+    p = sub.add_parser(
+        "messages", help="list message types: version, fields, dtypes, units", add_help=False
+    )
+    p.add_argument("rest", nargs=argparse.REMAINDER, help="--json or --markdown")
+    p.set_defaults(fn=cmd_messages)
+
     p = sub.add_parser("graph", help="print a graph's block diagram")
     graph_args(p, False)
     p.add_argument("--format", choices=("mermaid", "dot"), default="mermaid")
@@ -299,7 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
-    if getattr(args, "fn", None) is cmd_reproduce:  # its options are its own (--quick ...)
+    if getattr(args, "fn", None) in (cmd_reproduce, cmd_messages):  # their options are theirs
         args.rest = extra + args.rest
     elif extra:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
