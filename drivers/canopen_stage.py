@@ -33,6 +33,7 @@ import numpy as np
 
 from . import cia402 as c
 from . import drive_setup
+from .cycles import next_due
 from .drive_faults import FaultSupervisor
 from .stage_safety import SetpointGuard
 
@@ -254,8 +255,12 @@ class CanopenStage:
     # ---- cycle --------------------------------------------------------------------------
     def _run(self) -> None:
         period_s = self.cfg.cycle_ms / 1000.0
-        while not self._stop.wait(period_s):
+        due_s = time.monotonic() + period_s
+        # wait until the next cycle is due, not a period after this one ended: otherwise
+        # the cycle's own work (about 1 ms) is added to every period (5 ms: 161 Hz, not 200)
+        while not self._stop.wait(max(due_s - time.monotonic(), 0.0)):
             now = time.monotonic()
+            due_s = next_due(due_s, period_s, now)
             try:
                 self._cycle(now)
             except can.CanError as exc:  # bus-off or a failed interface: hold, retry later

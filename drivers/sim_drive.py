@@ -19,6 +19,7 @@ import numpy as np
 from ultrafine.drivers.stage_models import FlexureParams, FlexureStage, StepperParams, StepperStage
 
 from . import cia402 as c
+from .cycles import next_due
 from .sim_axis import SimAxis
 
 _LIVE = {
@@ -287,8 +288,8 @@ class SimDrive:
         self.stage.advance(min(dt_s, 0.05))
         if self._pdo_live and now >= self._next_tpdo_s:
             self._send_tpdos()
-            timer_ms = self.node.tpdo.map[1].event_timer or 10
-            self._next_tpdo_s = now + timer_ms / 1000.0
+            timer_s = (self.node.tpdo.map[1].event_timer or 10) / 1000.0
+            self._next_tpdo_s = next_due(self._next_tpdo_s, timer_s, now)  # the timer's rate
 
     def _send_tpdos(self) -> None:
         for pdo in self.node.tpdo.map.values():

@@ -1,6 +1,8 @@
 # sim-closed-loop.yaml with the stage behind the CANopen driver: the PID's targets go over a
-# python-can bus (virtual interface) to a simulated CiA 402 drive backed by the same stage
-# models, as they would to the real drive on can0. Real time: the drive runs on the wall clock.
+# python-can bus to a CiA 402 drive. By default the bus is python-can's virtual one and the
+# drive a simulated one backed by the same stage models; on the real drive:
+#   --set interface=socketcan --set channel=can0 --set simulate_drive=false [--set node_id=N]
+# Real time: the drive runs on the wall clock.
 name: sim-closed-loop-can
 clock: realtime
 seed: "${seed}"
@@ -17,6 +19,12 @@ vars:
   dither_um: {default: auto, min: 0, doc: "most radius of a circular stage dither that keeps a stabilised field visible (auto: 0.7; 0: off)"}
   dither_adaptive: {default: true, doc: "the dither grows only while the estimates find too few stars (false: always at dither_um)"}
   dither_hz: {default: auto, min: 0.1, doc: "dither frequency (auto: one turn per window)"}
+  interface: {default: virtual, doc: "python-can interface (socketcan for can0 on a Jetson)"}
+  channel: {default: ultrafine-stage, doc: "CAN channel (can0 on a Jetson; any name on the virtual bus)"}
+  simulate_drive: {default: true, doc: "start a simulated drive on the bus (needs interface virtual; false: the real drive)"}
+  node_id: {default: 5, min: 1, max: 127, doc: "CANopen node id of the drive"}
+  master_id: {default: 1, min: 1, max: 127, doc: "CANopen node id of the driver's heartbeat"}
+  bitrate: {default: 0, min: 0, doc: "bus bit rate in bit/s (0: the interface's own; socketcan takes ip link's)"}
   window_ms: {default: auto, min: 0, doc: "events per estimate: the last window_ms (auto: at least 200 ms and two loop periods, blocks/control/loop_plan.py; 0: one loop period)"}
 # window_ms, dither_um and dither_hz left at auto follow from loop_hz and stage
 derive: ultrafine.blocks.control.loop_plan:closed_loop_vars
@@ -30,7 +38,7 @@ blocks:
   - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
   - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", dither_adaptive: "${dither_adaptive}"}}
-  - {name: stage, type: CanStage, params: {mode: "${stage}", simulate_drive: true, travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 1000.0}}
+  - {name: stage, type: CanStage, params: {mode: "${stage}", interface: "${interface}", channel: "${channel}", simulate_drive: "${simulate_drive}", node_id: "${node_id}", master_id: "${master_id}", bitrate: "${bitrate}", travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 1000.0}}
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:
   - {from: pointing.drift, to: camera.drift}

@@ -53,6 +53,8 @@ class CanStage(Block):
     interface = Param("virtual", doc="python-can interface (socketcan on a Jetson)")
     channel = Param("ultrafine-stage", doc="bus channel (can0 on a Jetson)")
     node_id = Param(5, doc="CANopen node id of the drive", min=1, max=127)
+    master_id = Param(1, doc="CANopen node id of our heartbeat (the master)", min=1, max=127)
+    bitrate = Param(0, doc="bus bit rate (0: the interface's own; socketcan: ip link's)", min=0)
     mode = Param(
         "stepper", doc="stepper: Profile Position, flexure: CSP", choices=("stepper", "flexure")
     )
@@ -75,6 +77,8 @@ class CanStage(Block):
             check_interface(values["interface"])
         except ValueError as exc:
             raise ParamError(f"interface: {exc}") from None
+        if values["master_id"] == values["node_id"]:
+            raise ParamError(f"master_id and node_id are both {values['node_id']}: two nodes")
         if values["heartbeat_lost_ms"] <= values["heartbeat_ms"]:
             raise ParamError("heartbeat_lost_ms must be longer than heartbeat_ms")
 
@@ -98,6 +102,8 @@ class CanStage(Block):
                 interface=self.interface,
                 channel=self.channel,
                 node_id=self.node_id,
+                master_id=self.master_id,
+                bitrate=self.bitrate or None,
                 mode=self.mode,
                 travel_um=self.travel_um,
                 max_speed_um_s=self.max_speed_um_s,

@@ -62,19 +62,16 @@ def test_closed_loop_holds_the_image_and_reports(repo, tmp_path, graph):
 
 def test_the_can_graph_gives_the_metrics_of_the_direct_graph(repo, tmp_path):
     metrics = {}
-    for graph in ("sim-closed-loop.yaml", "sim-closed-loop-can.yaml"):
+    # the CAN graph's bus and node ids are vars: other ids than the defaults, on a channel
+    # of this test's own
+    can_sets = ["node_id=9", "master_id=3", f"channel=uf-graph-{tmp_path.name}"]
+    for graph, sets in (("sim-closed-loop.yaml", []), ("sim-closed-loop-can.yaml", can_sets)):
         out = tmp_path / graph
         result = subprocess.run(
             CLI
-            + [
-                "run",
-                str(repo / "graphs" / graph),
-                "--set",
-                "duration_s=5",
-                "--out",
-                str(out),
-                "--quiet",
-            ],
+            + ["run", str(repo / "graphs" / graph), "--set", "duration_s=5"]
+            + [arg for s in sets for arg in ("--set", s)]
+            + ["--out", str(out), "--quiet"],
             capture_output=True,
             text=True,
             timeout=300,
