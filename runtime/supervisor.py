@@ -51,8 +51,11 @@ def plan_endpoints(graph: Graph) -> dict[str, tuple[list[str], list[str]]]:
 class Child:
     """One supervised process and what it has said on its status pipe."""
 
-    def __init__(self, name: str, proc: subprocess.Popen, status_r: int, blocks: list[str]):
+    def __init__(
+        self, name: str, proc: subprocess.Popen, status_r: int, blocks: list[str], where: str
+    ):
         self.name, self.proc, self.blocks = name, proc, blocks
+        self.where = where  # its endpoints, said once its session is open
         self.ready = threading.Event()
         self.unmatched: list[str] = []  # publishers without a subscriber at the start
         self.report: dict[str, Any] | None = None
@@ -71,7 +74,10 @@ class Child:
                 except ValueError:
                     continue
                 kind = event.get("event")
-                if kind == "ready":
+                if kind == "listening":  # its session is open: its endpoint takes connections
+                    print(f"ultrafine: process {self.name} zenoh {self.where}", file=sys.stderr,
+                          flush=True)  # fmt: skip
+                elif kind == "ready":
                     self.unmatched = event.get("unmatched", [])
                     self.ready.set()
                 elif kind == "progress":
@@ -144,9 +150,6 @@ def run_processes(
         name: (listen, connect + list(extra_connect or []))
         for name, (listen, connect) in (plan or plan_endpoints(graph)).items()
     }
-    for name, (listen, connect) in plan.items():
-        where = f"listening on {', '.join(listen)}" if listen else f"via {', '.join(connect)}"
-        print(f"ultrafine: process {name} zenoh {where}", file=sys.stderr)
     children: list[Child] = []
     problems: list[str] = []
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -272,7 +275,8 @@ def _spawn(
         start_new_session=True,
     )
     os.close(status_w)
-    return Child(name, proc, status_r, [b.name for b in graph.blocks_in(name)])
+    where = f"listening on {', '.join(listen)}" if listen else f"via {', '.join(connect)}"
+    return Child(name, proc, status_r, [b.name for b in graph.blocks_in(name)], where)
 
 
 def _stop_all(children: list[Child]) -> None:

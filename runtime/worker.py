@@ -1,7 +1,8 @@
 """Entry point of one child process of a multi-process run (started by the supervisor).
 
 Protocol with the supervisor: the job comes as a JSON file named on the command line;
-the child writes JSON lines to the status pipe (``ready``, ``progress``, ``done``) and
+the child writes JSON lines to the status pipe (``listening`` once its zenoh session is open,
+``ready``, ``progress``, ``done``) and
 reads ``go <t0_ns> [<clock offset ns>]`` then, at any time, ``stop`` from its stdin. End
 of stdin (the supervisor died) stops the run too, so no child outlives its supervisor.
 """
@@ -47,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     transport = ZenohTransport(
         job["listen"], job["connect"], job.get("mode", "peer"), lease_ms=job.get("lease_ms")
     )
+    _emit(fd, {"event": "listening"})  # the supervisor says so now, not before it is true
     engine = None
     try:
         engine = _build(graph, job, transport, fd)

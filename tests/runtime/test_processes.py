@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -181,3 +183,30 @@ def test_a_child_that_dies_is_reported_by_name(tmp_path):
     assert run["status"] == "failed"
     assert "process 'b' (blocks: victim) was killed by signal 9" in run["problems"]
     assert json.loads((out / "metrics.json").read_text())["signal_count"] > 10
+
+
+def test_the_listening_line_comes_when_the_endpoint_takes_connections(tmp_path, repo):
+    """The supervisor prints a child's endpoint once the child's session is open (the child
+    says so): a script that connects on seeing the line is never refused. Before, the line
+    came before the child had started, about 3 s early."""
+    log = tmp_path / "stderr.log"
+    args = CLI + ["run", str(repo / "graphs/demo-two-process.yaml"), "--set", "duration_s=4",
+                  "--out", str(tmp_path / "run"), "--quiet"]  # fmt: skip
+    with open(log, "w") as err:
+        proc = subprocess.Popen(args, stderr=err, stdout=subprocess.DEVNULL)
+    try:
+        seen: dict[str, int] = {}
+        deadline = time.monotonic() + 120
+        while len(seen) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            for name, port in re.findall(
+                r"process (\w+) zenoh listening on tcp/127\.0\.0\.1:(\d+)", log.read_text()
+            ):
+                if name not in seen:  # at once, as a script would
+                    with socket.create_connection(("127.0.0.1", int(port)), timeout=5):
+                        seen[name] = int(port)
+            time.sleep(0.01)
+        assert set(seen) == {"ground", "payload"}, log.read_text()
+        assert proc.wait(timeout=120) == 0, log.read_text()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
