@@ -45,22 +45,14 @@ blocks:
   - {name: camera, type: EventCameraSim, host: desktop, params: {packet_hz: "${loop_hz}"}}
   - {name: evaluation, type: ClosedLoopEvaluation, host: desktop}
   # Jetson: perception, estimation, control, the stage driver
-  - {name: batcher, type: Batcher, host: jetson, params: {window_hz: "${loop_hz}"}}
-  - {name: hot_pixels, type: HotPixelFilter, host: jetson}
-  - {name: median, type: MedianFilter, host: jetson}
-  - {name: detector, type: StarDetector, host: jetson}
-  - {name: tracker, type: StarTracker, host: jetson, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: perception, graph: parts/perception.yaml, host: jetson, params: {window_hz: "${loop_hz}"}}  # batcher .. tracker
   - {name: kalman, type: TranslationKalmanFilter, host: jetson, params: {q_px_s2: 100.0}}
   - {name: pid, type: PointingPid, host: jetson, params: {kp: 1.0, lead_ms: 0.0}}
   - {name: stage, type: CanStage, host: jetson, params: {mode: "${stage}", interface: "${can_interface}", channel: "${can_channel}", simulate_drive: "${simulate_drive}", travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 100.0, command_deadline_ms: "${command_deadline_ms}"}}
 connections:
   - {from: pointing.drift, to: camera.drift}
-  - {from: camera.events, to: batcher.packets, policy: latest, max_age_ms: "${events_max_age_ms}"}  # crosses
-  - {from: batcher.frame, to: hot_pixels.frame}
-  - {from: hot_pixels.out, to: median.frame}
-  - {from: median.out, to: detector.frame}
-  - {from: detector.stars, to: tracker.stars}
-  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: camera.events, to: perception.packets, policy: latest, max_age_ms: "${events_max_age_ms}"}  # crosses
+  - {from: perception.estimate, to: kalman.measurement}
   - {from: kalman.state, to: pid.estimate, policy: latest, max_age_ms: "${max_age_ms}"}
   - {from: pid.command, to: stage.command, policy: latest, max_age_ms: "${max_age_ms}"}
   - {from: stage.state, to: [kalman.stage, pid.stage], hold: true}

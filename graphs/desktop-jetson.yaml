@@ -46,11 +46,7 @@ blocks:
   # Jetson, process perception: the event source and the pipeline up to the tracker
   - {name: pointing, type: PointingDisturbance, host: jetson, process: perception, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, host: jetson, process: perception, params: {packet_hz: "${loop_hz}"}}
-  - {name: batcher, type: Batcher, host: jetson, process: perception, params: {window_hz: "${loop_hz}"}}
-  - {name: hot_pixels, type: HotPixelFilter, host: jetson, process: perception}
-  - {name: median, type: MedianFilter, host: jetson, process: perception}
-  - {name: detector, type: StarDetector, host: jetson, process: perception}
-  - {name: tracker, type: StarTracker, host: jetson, process: perception, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: perception, graph: parts/perception.yaml, host: jetson, process: perception, params: {window_hz: "${loop_hz}"}}  # batcher .. tracker
   # Jetson, process control: estimation, control and the stage driver
   - {name: kalman, type: TranslationKalmanFilter, host: jetson, process: control, params: {q_px_s2: 100.0}}
   - {name: pid, type: PointingPid, host: jetson, process: control, params: {kp: 1.0, lead_ms: 0.0}}
@@ -59,12 +55,8 @@ blocks:
   - {name: evaluation, type: ClosedLoopEvaluation, host: desktop}
 connections:
   - {from: pointing.drift, to: camera.drift}
-  - {from: camera.events, to: batcher.packets}
-  - {from: batcher.frame, to: hot_pixels.frame}
-  - {from: hot_pixels.out, to: median.frame}
-  - {from: median.out, to: detector.frame}
-  - {from: detector.stars, to: tracker.stars}
-  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: camera.events, to: perception.packets}
+  - {from: perception.estimate, to: kalman.measurement}
   - {from: kalman.state, to: pid.estimate, policy: latest, max_age_ms: "${max_age_ms}"}
   - {from: pid.command, to: stage.command, policy: latest, max_age_ms: "${max_age_ms}"}
   - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage], hold: true}

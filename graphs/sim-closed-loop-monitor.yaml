@@ -29,11 +29,7 @@ derive: ultrafine.blocks.control.loop_plan:closed_loop_vars
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
-  - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}
-  - {name: hot_pixels, type: HotPixelFilter}
-  - {name: median, type: MedianFilter}
-  - {name: detector, type: StarDetector}
-  - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: perception, graph: parts/perception.yaml, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}  # batcher .. tracker
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
   - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", dither_adaptive: "${dither_adaptive}"}}
   - {name: stage, type: SimulatedStage, params: {model: "${stage}"}}
@@ -41,13 +37,12 @@ blocks:
   - {name: monitor, type: Monitor, params: {address: "${monitor_address}", port: "${monitor_port}", rate_hz: "${monitor_hz}"}}
 connections:
   - {from: pointing.drift, to: camera.drift}
-  - {from: camera.events, to: batcher.packets}
-  - {from: batcher.frame, to: [hot_pixels.frame, monitor.frame]}
-  - {from: hot_pixels.out, to: median.frame}
-  - {from: median.out, to: [detector.frame, monitor.clean]}
-  - {from: detector.stars, to: [tracker.stars, monitor.stars]}
-  - {from: tracker.estimate, to: [kalman.measurement, monitor.estimate]}
-  - {from: tracker.map_view, to: monitor.matches}
+  - {from: camera.events, to: perception.packets}
+  - {from: perception.raw_frame, to: monitor.frame}
+  - {from: perception.frame, to: monitor.clean}
+  - {from: perception.stars, to: monitor.stars}
+  - {from: perception.estimate, to: [kalman.measurement, monitor.estimate]}
+  - {from: perception.map, to: monitor.matches}
   - {from: kalman.state, to: [pid.estimate, evaluation.estimate, monitor.state]}
   - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
   - {from: pid.command, to: monitor.command}

@@ -36,11 +36,7 @@ blocks:
         - {kind: sine, freq_hz: 83.0, amplitude_x_arcsec: "${wheel_83_arcsec}", amplitude_y_arcsec: "${wheel_83_arcsec}", phase_x_deg: 30.0, phase_y_deg: 150.0}
         - {kind: sine, freq_hz: 118.0, amplitude_x_arcsec: "${wheel_118_arcsec}", amplitude_y_arcsec: "${wheel_118_arcsec}", phase_x_deg: 60.0, phase_y_deg: 10.0}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
-  - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}
-  - {name: hot_pixels, type: HotPixelFilter}
-  - {name: median, type: MedianFilter}
-  - {name: detector, type: StarDetector}
-  - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: perception, graph: parts/perception.yaml, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}  # batcher .. tracker
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: "${q_px_s2}", stage_window_ms: "${window_ms}"}}
   # the wheels' speeds come from the ADCS: their harmonics are learnt from the events
   # (amplitude and phase) and cancelled by feed-forward, far above the loop's bandwidth
@@ -50,13 +46,10 @@ blocks:
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:
   - {from: pointing.drift, to: camera.drift}
-  - {from: camera.events, to: [batcher.packets, harmonics.events]}
-  - {from: batcher.frame, to: hot_pixels.frame}
-  - {from: hot_pixels.out, to: median.frame}
-  - {from: median.out, to: detector.frame}
-  - {from: detector.stars, to: [tracker.stars, harmonics.stars]}
+  - {from: camera.events, to: [perception.packets, harmonics.events]}
+  - {from: perception.stars, to: harmonics.stars}
   - {from: harmonics.model, to: pid.harmonics, policy: latest}
-  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: perception.estimate, to: kalman.measurement}
   - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
   - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
   - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}

@@ -24,23 +24,15 @@ derive: ultrafine.blocks.control.loop_plan:closed_loop_vars
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
-  - {name: batcher, type: Batcher, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}
-  - {name: hot_pixels, type: HotPixelFilter}
-  - {name: median, type: MedianFilter}
-  - {name: detector, type: StarDetector}
-  - {name: tracker, type: StarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
+  - {name: perception, graph: parts/perception.yaml, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}  # batcher .. tracker
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
   - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", dither_adaptive: "${dither_adaptive}"}}
   - {name: stage, type: SimulatedStage, params: {model: "${stage}"}}
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:
   - {from: pointing.drift, to: camera.drift}
-  - {from: camera.events, to: batcher.packets}
-  - {from: batcher.frame, to: hot_pixels.frame}
-  - {from: hot_pixels.out, to: median.frame}
-  - {from: median.out, to: detector.frame}
-  - {from: detector.stars, to: tracker.stars}
-  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: camera.events, to: perception.packets}
+  - {from: perception.estimate, to: kalman.measurement}
   - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
   - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
   - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}

@@ -16,24 +16,16 @@ vars:
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}"}}
-  - {name: batcher, type: Batcher, params: {window_ms: "${window_ms}"}}
-  - {name: hot_pixels, type: HotPixelFilter}
-  - {name: median, type: MedianFilter}
-  - {name: detector, type: StarDetector}
+  - {name: perception, graph: parts/perception.yaml, params: {window_ms: "${window_ms}", latency_ms: 42.0}}  # batcher .. tracker
   # the estimates trail a slow drift by 42 ms on the simulated sensor (its photoreceptor is
   # slow in the dark): a ground calibration, `ultrafine calibrate latency` on square runs of
   # other seeds (docs/perception.md#latency-calibration)
-  - {name: tracker, type: StarTracker, params: {latency_ms: 42.0, origin_after_s: 0.5}}
   - {name: kalman, type: TranslationKalmanFilter}
   # 10 Hz + Kalman filter recovers the low-frequency motion (paper 4.3): scored without jitter
   - {name: evaluation, type: OpenLoopEvaluation, params: {truth_kind: nominal, skip_s: 0.5}}
 connections:
   - {from: pointing.drift, to: camera.drift}
-  - {from: camera.events, to: batcher.packets}
-  - {from: batcher.frame, to: hot_pixels.frame}
-  - {from: hot_pixels.out, to: median.frame}
-  - {from: median.out, to: detector.frame}
-  - {from: detector.stars, to: tracker.stars}
-  - {from: tracker.estimate, to: kalman.measurement}
+  - {from: camera.events, to: perception.packets}
+  - {from: perception.estimate, to: kalman.measurement}
   - {from: kalman.state, to: evaluation.estimate}
   - {from: camera.truth, to: evaluation.truth}

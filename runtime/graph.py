@@ -127,6 +127,7 @@ class Graph:
     hosts: dict[str, HostSpec] = dataclasses.field(default_factory=dict)
     derived: dict[str, Any] = dataclasses.field(default_factory=dict)  # vars a rule filled in
     warnings: list[str] = dataclasses.field(default_factory=list)  # values that may not work
+    parts: dict[str, Any] = dataclasses.field(default_factory=dict)  # subgraphs used: PartSpec
 
     @property
     def needs_transport(self) -> bool:

@@ -29,14 +29,15 @@ def load_edges(
             ld.error(line, "each connection needs from: block.port and to: block.port")
             continue
         ld.check_keys(item, EDGE_KEYS, "a connection")
-        src = resolve_port(ld, item["from"], blocks, "OUTPUTS", item.line("from"))
+        sources = resolve_ports(ld, item["from"], blocks, "OUTPUTS", item.line("from"))
+        src = sources[0] if sources else None
         targets = item["to"] if isinstance(item["to"], list) else [item["to"]]
         policy = edge_policy(ld, item, values or {})
-        for target in targets:
-            dst = resolve_port(ld, target, blocks, "INPUTS", item.line("to"))
-            if dst is not None:
-                ld.wired_inputs.add(dst)  # even if the edge is bad: no second error
-            if src is None or dst is None or policy is None:
+        to_line = item.line("to")
+        inputs = [d for t in targets for d in resolve_ports(ld, t, blocks, "INPUTS", to_line)]
+        for dst in inputs:
+            ld.wired_inputs.add(dst)  # even if the edge is bad: no second error
+            if src is None or policy is None:
                 continue
             out_t = output_type(ld, blocks[src[0]], src[1])
             if out_t is None:
@@ -62,8 +63,30 @@ def output_type(ld, block: BlockSpec, port: str) -> type | None:
     try:
         return hook(block.params, port)
     except ValueError as exc:  # ParamError, or a file that cannot tell
-        ld.error(block.line, f"block {block.name!r}: {exc}")
+        ld.error(ld.line_of(block), f"block {block.name!r}: {exc}")
         return None
+
+
+def resolve_ports(
+    ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int
+) -> list[tuple[str, str]]:
+    """``block.port``, or a part's ``part.port`` (an input may stand for several inner
+    inputs), as graph (block, port) pairs; [] with the problem reported."""
+    if isinstance(ref, str) and ref.count(".") == 1 and ref.split(".")[0] in ld.parts:
+        part_name, port = ref.split(".")
+        part = ld.parts[part_name]
+        ports = part.inputs if kind == "INPUTS" else part.outputs
+        what = "input" if kind == "INPUTS" else "output"
+        if port in part.broken_ports:
+            return []  # its block's type is unknown: reported in the part already
+        if port not in ports:
+            listed = ", ".join(ports) or "none"
+            ld.error(line, f"part {part_name!r} ({part.path.name}) has no {what} {port!r}"
+                           f"{suggest(port, ports)}; its {what}s: {listed}")  # fmt: skip
+            return []
+        return list(ports[port]) if kind == "INPUTS" else [ports[port]]
+    found = resolve_port(ld, ref, blocks, kind, line)
+    return [] if found is None else [found]
 
 
 def resolve_port(ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int):
@@ -74,7 +97,8 @@ def resolve_port(ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: in
     if block in ld.broken:
         return None
     if block not in blocks:
-        ld.error(line, f"unknown block {block!r} in {ref!r}{suggest(block, blocks)}")
+        known = [*blocks, *ld.parts]
+        ld.error(line, f"unknown block {block!r} in {ref!r}{suggest(block, known)}")
         return None
     ports = getattr(blocks[block].cls, kind)
     if port not in ports:
@@ -98,9 +122,7 @@ def resolve_outputs(
         if ref == "all":
             out += [(b.name, p) for b in blocks.values() for p in b.cls.OUTPUTS]
             continue
-        found = resolve_port(ld, ref, blocks, "OUTPUTS", line)
-        if found is not None:
-            out.append(found)
+        out += resolve_ports(ld, ref, blocks, "OUTPUTS", line)
     return list(dict.fromkeys(out))
 
 

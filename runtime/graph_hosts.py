@@ -122,11 +122,12 @@ def _check_blocks(ld, hosts: dict[str, HostSpec], blocks: dict[str, BlockSpec]) 
     first_host: dict[str, tuple[str, str]] = {}  # process -> (host, first block)
     for block in blocks.values():
         if block.host is None:
-            ld.error(block.line, f"block {block.name!r} needs host: one of {', '.join(hosts)}")
+            listed = ", ".join(hosts)
+            ld.error(ld.line_of(block), f"block {block.name!r} needs host: one of {listed}")
             continue
         if block.host not in hosts:
             ld.error(
-                ld.host_lines.get(block.name, block.line),
+                ld.host_lines.get(block.name, ld.line_of(block)),
                 f"block {block.name!r}: unknown host {block.host!r}{suggest(block.host, hosts)}; "
                 f"hosts: {', '.join(hosts)}",
             )
@@ -134,7 +135,7 @@ def _check_blocks(ld, hosts: dict[str, HostSpec], blocks: dict[str, BlockSpec]) 
         seen = first_host.setdefault(block.process, (block.host, block.name))
         if seen[0] != block.host:
             ld.error(
-                block.line,
+                ld.line_of(block),
                 f"block {block.name!r}: process {block.process!r} is on host {seen[0]!r} "
                 f"(block {seen[1]!r}); a process runs on one host",
             )

@@ -55,7 +55,7 @@ def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
         if name not in values:
             ld.error(
                 getattr(node, "start_line", 1) or 1,
-                f"--set {name}: the graph has no var {name!r}{suggest(name, values)}",
+                f"{ld.given_by} {name}: the graph has no var {name!r}{suggest(name, values)}",
             )
     return values
 
@@ -99,7 +99,7 @@ def coerce_var(ld, name: str, default: Any, value: Any, line: int) -> Any:
         return float(value)
     ld.error(
         line,
-        f"--set {name}={value!r}: var {name!r} is a {type(default).__name__} "
+        f"{ld.given_by} {name}={value!r}: var {name!r} is a {type(default).__name__} "
         f"(default {default!r}), got {type(value).__name__}",
     )
     return default

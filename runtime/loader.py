@@ -26,16 +26,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from . import registry
 from .graph import DEFAULT_PROCESS, BlockSpec, EdgeSpec, Graph, ProcessSpec
+from .graph_blocks import load_blocks
+from .graph_context import LoadContext
 from .graph_derive import derive_vars
 from .graph_edges import load_edges, resolve_outputs
 from .graph_hosts import load_hosts
 from .graph_problems import GraphError, Problem, suggest
 from .graph_record import load_record
-from .graph_vars import load_vars, need_var, substitute, var_of
+from .graph_vars import load_vars, substitute
 from .graphcheck import algebraic_loops
-from .params import ParamError, given
 from .yamlsrc import LineDict, LineList, YamlError, load
 
 TOP_KEYS = (
@@ -54,132 +54,6 @@ TOP_KEYS = (
     "hosts",
     "derive",
 )
-BLOCK_KEYS = ("name", "type", "params", "process", "doc", "host")
-
-
-class _Loader:
-    def __init__(self, path: Path, text: str) -> None:
-        self.path, self.text = path, text
-        self.problems: list[Problem] = []
-        self.broken: set[str] = set()  # blocks whose type could not be resolved
-        self.wired_inputs: set[tuple[str, str]] = set()
-        self.host_lines: dict[str, int] = {}  # block -> line of its host: key
-        self.var_lines: dict[str, int] = {}  # var -> line of its declaration
-        self.var_docs: dict[str, str] = {}
-        self.bad_vars: set[str] = set()  # vars already reported: not again per param
-
-    def error(self, line: int, message: str) -> None:
-        self.problems.append(Problem(str(self.path), line, message))
-
-    def check_keys(self, node: LineDict, allowed: tuple, what: str) -> None:
-        for key in node:
-            if key not in allowed:
-                self.error(node.line(key), f"unknown key {key!r} in {what}{suggest(key, allowed)}")
-
-    # ---- blocks -----------------------------------------------------------------------
-    def load_blocks(
-        self, node: Any, values: dict[str, Any], param_overrides: dict[str, dict[str, Any]]
-    ) -> dict[str, BlockSpec]:
-        blocks: dict[str, BlockSpec] = {}
-        first_line: dict[str, int] = {}
-        if not isinstance(node, list):
-            self.error(getattr(node, "start_line", 1), "blocks must be a list")
-            return blocks
-        for i, item in enumerate(node):
-            line = node.line(i)
-            if not isinstance(item, dict):
-                self.error(line, "each block must be a mapping with name and type")
-                continue
-            self.check_keys(item, BLOCK_KEYS, "a block")
-            name, type_ = item.get("name"), item.get("type")
-            if not isinstance(name, str) or not name.isidentifier():
-                self.error(line, f"block name must be an identifier, got {name!r}")
-                continue
-            if name in first_line:
-                self.error(
-                    item.line("name"),
-                    f"duplicate block name {name!r} (first defined at line {first_line[name]})",
-                )
-                continue
-            first_line[name] = line
-            if not isinstance(type_, str):
-                self.error(line, f"block {name!r} needs a type")
-                continue
-            try:
-                cls = registry.resolve(type_)
-            except registry.UnknownBlockType as exc:
-                self.error(item.line("type"), f"block {name!r}: {exc}")
-                self.broken.add(name)  # its connections are not errors of their own
-                continue
-            raw = item.get("params") or LineDict()
-            if not isinstance(raw, dict):
-                self.error(item.line("params"), f"block {name!r}: params must be a mapping")
-                raw = LineDict()
-            params_line = item.line("params")
-            params = substitute(self, dict(raw), values, params_line)
-            overridden = param_overrides.pop(name, {})
-            params.update(overridden)
-            fed = {k: var_of(v) for k, v in raw.items() if k not in overridden and var_of(v)}
-            resolved = self.check_params(name, cls, params, raw, params_line, fed)
-            host = item.get("host")
-            if host is not None and (not isinstance(host, str) or not host.isidentifier()):
-                self.error(item.line("host"), f"block {name!r}: host must be an identifier")
-                host = None
-            if host is not None:
-                self.host_lines[name] = item.line("host")
-            process = item.get("process", host or DEFAULT_PROCESS)  # a host's own process
-            if not isinstance(process, str) or not process.isidentifier():
-                self.error(item.line("process"), f"block {name!r}: process must be an identifier")
-                process = DEFAULT_PROCESS
-            blocks[name] = BlockSpec(name, type_, cls, resolved, process, line, host)
-        for name, extra in param_overrides.items():
-            for param in extra:
-                self.error(
-                    1,
-                    f"--set {name}.{param}: the graph has no block {name!r}{suggest(name, blocks)}",
-                )
-        return blocks
-
-    def check_params(
-        self, block: str, cls: Any, params: dict, raw: Any, line: int, fed: dict | None = None
-    ) -> dict:
-        """Coerce and check ``params``; ``fed`` maps params to the var they are exactly
-        (an error in the var is reported once, at the var, not again here)."""
-        values: dict[str, Any] = {}
-        fed = fed or {}
-        for key, value in params.items():
-            where = raw.line(key) if isinstance(raw, LineDict) and key in raw else line
-            spec = cls.PARAMS.get(key)
-            if spec is None:
-                self.error(
-                    where,
-                    f"block {block!r} ({cls.__name__}) has no parameter {key!r}"
-                    f"{suggest(key, cls.PARAMS)}",
-                )
-                continue
-            var = fed.get(key)
-            if var is not None and spec.required and not given(value):
-                need_var(self, var, feeds=f" (block {block!r} needs it as {key!r})")
-                continue
-            try:
-                values[key] = spec.coerce(value)
-            except ParamError as exc:
-                if var not in self.bad_vars:
-                    self.error(where, f"block {block!r}: parameter {key!r}: {exc}")
-        for key, spec in cls.PARAMS.items():
-            if key not in values and key not in params:
-                if spec.required:
-                    self.error(line, f"block {block!r}: required parameter {key!r} is missing")
-                else:
-                    values[key] = spec.default
-        if len(values) == len(cls.PARAMS) and not self.bad_vars & set(fed.values()):
-            try:
-                cls.check_params(values)
-            except ParamError as exc:
-                self.error(line, f"block {block!r}: {exc}")
-        return values
-
-
 def load_graph(
     path: str | Path,
     overrides: dict[str, Any] | None = None,
@@ -204,7 +78,7 @@ def load_graph(
             raise GraphError(
                 [Problem(str(path), 0, f"cannot read graph: {exc.strerror}")]
             ) from None
-    ld = _Loader(path, text)
+    ld = LoadContext(path, text)
     try:
         doc, duplicates = load(text)
     except YamlError as exc:
@@ -227,8 +101,9 @@ def load_graph(
         k: substitute(ld, doc.get(k), values, doc.line(k))
         for k in ("clock", "seed", "duration_s", "name", "namespace")
     }
-    blocks = ld.load_blocks(doc.get("blocks", LineList()), values, param_overrides)
+    blocks = load_blocks(ld, doc.get("blocks", LineList()), values, param_overrides)
     edges = load_edges(ld, doc.get("connections"), blocks, values)
+    edges += [e for part in ld.parts.values() for e in part.edges]  # inside the parts
 
     clock = top["clock"] or "virtual"
     if clock not in ("virtual", "realtime"):
@@ -246,7 +121,7 @@ def load_graph(
 
     _check_inputs(ld, blocks, edges)
     for cycle in algebraic_loops(blocks, edges):
-        line = min(blocks[b].line for b in cycle)
+        line = min(ld.line_of(blocks[b]) for b in cycle)
         ld.error(
             line,
             "algebraic loop through blocks "
@@ -293,21 +168,22 @@ def load_graph(
         hosts=hosts,
         derived=derived,
         warnings=warnings,
+        parts=ld.parts,
     )
 
 
-def _check_inputs(ld: _Loader, blocks: dict[str, BlockSpec], edges: list[EdgeSpec]) -> None:
+def _check_inputs(ld: LoadContext, blocks: dict[str, BlockSpec], edges: list[EdgeSpec]) -> None:
     wired = {(e.dst, e.dst_port) for e in edges} | ld.wired_inputs
     for block in blocks.values():
         for port, spec in block.cls.INPUTS.items():
             if spec.required and (block.name, port) not in wired:
                 ld.error(
-                    block.line,
+                    ld.line_of(block),
                     f"required input {block.name}.{port} ({spec.type.__name__}) is not connected",
                 )
 
 
-def _load_processes(ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec]) -> dict:
+def _load_processes(ld: LoadContext, doc: LineDict, blocks: dict[str, BlockSpec]) -> dict:
     used = sorted({b.process for b in blocks.values()}) or [DEFAULT_PROCESS]
     node = doc.get("processes") or {}
     processes = {name: ProcessSpec(name) for name in used}
@@ -335,7 +211,7 @@ def _load_processes(ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec]) ->
 PROCESS_KEYS = ("listen", "connect", "restarts", "restart_backoff_s", "hang_timeout_s")
 
 
-def _restart_policy(ld: _Loader, spec: LineDict, process: ProcessSpec) -> None:
+def _restart_policy(ld: LoadContext, spec: LineDict, process: ProcessSpec) -> None:
     """``restarts`` (0 .. 100), ``restart_backoff_s`` (> 0, at most 60 s) and
     ``hang_timeout_s`` (> 0, at most 3600 s; absent: not watched)."""
     n, backoff = spec.get("restarts", 0), spec.get("restart_backoff_s", 0.5)
@@ -364,7 +240,7 @@ def _restart_policy(ld: _Loader, spec: LineDict, process: ProcessSpec) -> None:
 
 
 def _load_expose(
-    ld: _Loader, doc: LineDict, blocks: dict[str, BlockSpec], extra: list[str]
+    ld: LoadContext, doc: LineDict, blocks: dict[str, BlockSpec], extra: list[str]
 ) -> list[tuple[str, str]]:
     """Output ports published on zenoh for outside subscribers (``all`` for every one)."""
     node = doc.get("expose") or []

@@ -149,7 +149,8 @@ def cmd_graph(args: argparse.Namespace) -> int:
     graph = _load(args)
     if graph is None:
         return 2
-    print(to_mermaid(graph) if args.format == "mermaid" else to_dot(graph), end="")
+    draw = to_mermaid if args.format == "mermaid" else to_dot
+    print(draw(graph, collapsed=args.parts == "collapsed"), end="")
     return 0
 
 
@@ -270,6 +271,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("graph", help="print a graph's block diagram")
     graph_args(p, False)
     p.add_argument("--format", choices=("mermaid", "dot"), default="mermaid")
+    p.add_argument(
+        "--parts",
+        choices=("expanded", "collapsed"),
+        default="expanded",
+        help="subgraphs as clusters of their blocks, or as one node each",
+    )
     p.set_defaults(fn=cmd_graph)
 
     p = sub.add_parser("bench", help="benchmarks: " + ", ".join(BENCHES))

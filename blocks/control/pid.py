@@ -11,6 +11,7 @@ from ultrafine.blocks.messages.harmonics import HarmonicModel
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand, StageState, StepGain
 from ultrafine.blocks.messages.stage_history import position_seen
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param, ParamError
 
@@ -73,7 +74,7 @@ class PointingPid(Block):
     setpoint_y_px = Param(0.0, doc="wanted image position", unit="px")
     travel_um = Param(500.0, doc="output limit (+-)", unit="um", gt=0)
     slew_um_s = Param(1000.0, doc="output rate limit", unit="um/s", gt=0)
-    pitch_um = Param(4.86, doc="pixel pitch: image px to stage um", unit="um", gt=0)
+    pitch_um = Param(SENSOR.pitch_um, doc="pixel pitch: image px to stage um", unit="um", gt=0)
     stage_window_ms = Param(
         0.0,
         doc="the stage position an estimate saw is its mean over this window centred on the "

@@ -16,6 +16,7 @@ import numpy as np
 from ultrafine.blocks.messages.perception import TranslationEstimate
 from ultrafine.blocks.messages.stage import StageState, StepGain
 from ultrafine.blocks.messages.stage_history import position_at
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
 
@@ -26,7 +27,7 @@ class StepGainEstimator(Block):
     estimate = Input(TranslationEstimate, doc="the tracker's image position (px)")
     stage = Input(StageState, doc="the stage's reported (counted) position", keep=512)
     gain = Output(StepGain, doc="the step gain per axis, within bounds")
-    pitch_um = Param(4.86, doc="pixel pitch: image px to stage um", unit="um", gt=0)
+    pitch_um = Param(SENSOR.pitch_um, doc="pixel pitch: image px to stage um", unit="um", gt=0)
     min_move_um = Param(1.0, doc="intervals with less stage motion are not used", unit="um", gt=0)
     forget = Param(0.97, doc="RLS forgetting factor per used interval", gt=0.5, max=1)
     min_gain = Param(0.5, doc="lowest gain used", gt=0)

@@ -20,6 +20,7 @@ import numpy as np
 
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket, TimeBase
 from ultrafine.blocks.messages.pointing import PointingTruth
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.drivers.eventfiles.errors import EventFileError
 from ultrafine.drivers.eventfiles.reader import DEFAULT_CHUNK_BYTES, open_events
 from ultrafine.drivers.eventfiles.truth_csv import TruthCsvReader
@@ -68,7 +69,8 @@ class EventFileSource(Block):
     def start(self) -> None:
         self._reader = self._truth = None
         self._reader = open_events(self.path, self.chunk_bytes)
-        self._size = (self._reader.width or 1280, self._reader.height or 720)
+        r = self._reader
+        self._size = (r.width or SENSOR.width_px, r.height or SENSOR.height_px)
         self._start_us = None if self.start_s is None else int(round(self.start_s * 1e6))
         self._end_us = None if self.end_s is None else int(round(self.end_s * 1e6))
         self._eof = False

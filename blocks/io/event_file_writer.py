@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ultrafine.blocks.messages.events import EventPacket
 from ultrafine.blocks.messages.pointing import PointingTruth
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.drivers.eventfiles.truth_csv import COLUMNS, format_truth_rows
 from ultrafine.drivers.eventfiles.writers import WRITERS, open_writer
 from ultrafine.runtime.block import Block, Input, on
@@ -34,8 +35,8 @@ class EventFileWriter(Block):
         unit="us",
         min=0,
     )
-    width_px = Param(1280, doc="geometry of a file no packet reached", unit="px", min=1)
-    height_px = Param(720, doc="geometry of a file no packet reached", unit="px", min=1)
+    width_px = Param(SENSOR.width_px, doc="geometry of a file no packet reached", unit="px", min=1)
+    height_px = Param(SENSOR.height_px, doc="the same, its height", unit="px", min=1)
 
     @classmethod
     def check_params(cls, v: dict) -> None:

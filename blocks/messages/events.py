@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.drivers.event_records import EVENT_DTYPE, empty_events
 from ultrafine.runtime.messages import Message, array, message, scalar
 
@@ -23,8 +24,8 @@ class EventPacket(Message):
 
     t_start_us: int = scalar(0, "start of the window (inclusive), sensor time")
     t_end_us: int = scalar(0, "end of the window (exclusive), sensor time")
-    width: int = scalar(1280, "sensor width", unit="px")
-    height: int = scalar(720, "sensor height", unit="px")
+    width: int = scalar(SENSOR.width_px, "sensor width", unit="px")
+    height: int = scalar(SENSOR.height_px, "sensor height", unit="px")
     events: Any = array(
         EVENT_DTYPE, "(n,)", "the events, by time: x column and y row (px), p polarity "
         "(1 ON, 0 OFF), t time (us)"

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.drivers.event_records import EVENT_DTYPE
 from ultrafine.runtime.messages import Message, array, message, scalar
 
@@ -16,8 +17,8 @@ class EventBatch(Message):
 
     t_start_us: int = scalar(0, "start of the window (inclusive), sensor time")
     t_end_us: int = scalar(0, "end of the window (exclusive), sensor time")
-    width: int = scalar(1280, "sensor width", unit="px")
-    height: int = scalar(720, "sensor height", unit="px")
+    width: int = scalar(SENSOR.width_px, "sensor width", unit="px")
+    height: int = scalar(SENSOR.height_px, "sensor height", unit="px")
     events: Any = array(EVENT_DTYPE, "(n,)", "the window's events, by time (as EventPacket's)")
 
 
@@ -32,8 +33,8 @@ class EventFrame(Message):
 
     t_start_us: int = scalar(0, "start of the window (inclusive)")
     t_end_us: int = scalar(0, "end of the window (exclusive)")
-    width: int = scalar(1280, "sensor width", unit="px")
-    height: int = scalar(720, "sensor height", unit="px")
+    width: int = scalar(SENSOR.width_px, "sensor width", unit="px")
+    height: int = scalar(SENSOR.height_px, "sensor height", unit="px")
     x: Any = array("<u2", "(n,)", "column of each pixel that saw events", unit="px")
     y: Any = array("<u2", "(n,)", "row of each pixel that saw events", unit="px")
     count: Any = array("<u4", "(n,)", "events at the pixel")

@@ -7,6 +7,7 @@ import numpy as np
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
 from ultrafine.blocks.messages.perception import EventBatch, EventFrame
 from ultrafine.blocks.perception.frames import frame_of
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
 
@@ -57,7 +58,7 @@ class Batcher(Block):
         # in place, so a sliding window's tick copies its new events, not the window
         self._store = np.zeros(0, EVENT_DTYPE)
         self._lo = self._hi = 0
-        self._size = (1280, 720)
+        self._size = (SENSOR.width_px, SENSOR.height_px)
         hop_ms = 1000.0 / self.window_hz if self.window_hz > 0 else self.window_ms
         self.hop_us = int(round(hop_ms * 1000))
         self.window_us = int(round((self.window_ms or hop_ms) * 1000))

@@ -31,6 +31,7 @@ from ultrafine.blocks.perception import event_tick_kernels as tk
 from ultrafine.blocks.perception.event_map import CONFIRMED, PROBATION, StarMap
 from ultrafine.blocks.perception.event_rings import FreeRing, OnRing, pow2
 from ultrafine.blocks.perception.event_steps import MATCH_EVENTS, StepWatch
+from ultrafine.blocks.sensor import SENSOR
 
 VALID_US = 100_000  # an estimate is valid while min_stars stars were seen this recently
 DROP_US = 20_000
@@ -42,8 +43,8 @@ GHOST_US = 150_000  # after a step, events nearer the old place are ignored this
 class CoreSettings:
     """What the tracker block's parameters set (see ``event_star_tracker.py``)."""
 
-    width: int = 1280
-    height: int = 720
+    width: int = SENSOR.width_px
+    height: int = SENSOR.height_px
     gate_px: float = 5.0
     q_px2_s3: float = 20.0
     q_max_px2_s3: float = 2.0e3

@@ -11,6 +11,7 @@ from ultrafine.blocks.perception.batch_kernels import first_at_or_after
 from ultrafine.blocks.perception.event_core import CoreSettings, TrackerCore
 from ultrafine.blocks.perception.event_stage import StageShift
 from ultrafine.blocks.perception.tracker_view import tracker_map
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param
 
@@ -59,7 +60,7 @@ class EventStarTracker(Block):
                     "once-a-tick work: origin, new stars, steps)", unit="ms", gt=0.1, max=1000)
     latency_ms = Param(0.0, doc="how far event centroids lag the star (a ground calibration): "
                        "estimates are stamped this much earlier", unit="ms", min=0)  # fmt: skip
-    pitch_um = Param(4.86, doc="pixel pitch, to turn stage um into image px", unit="um", gt=0)
+    pitch_um = Param(SENSOR.pitch_um, doc="pixel pitch: stage um to image px", unit="um", gt=0)
     origin_after_s = Param(0.0, doc="take the map origin only after this graph time", unit="s",
                            min=0)  # fmt: skip
 

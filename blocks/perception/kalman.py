@@ -7,6 +7,7 @@ import numpy as np
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
 from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.messages.stage_history import position_seen
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
 
@@ -51,7 +52,7 @@ class TranslationKalmanFilter(Block):
     adapt_rate = Param(
         0.05, doc="rate of the innovation average that raises R (0: off)", min=0, max=1
     )
-    pitch_um = Param(4.86, doc="pixel pitch, to turn stage um into image px", unit="um", gt=0)
+    pitch_um = Param(SENSOR.pitch_um, doc="pixel pitch: stage um to image px", unit="um", gt=0)
     stage_window_ms = Param(
         0.0,
         doc="the stage position an estimate saw is its mean over this window centred on the "

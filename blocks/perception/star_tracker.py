@@ -7,6 +7,7 @@ import numpy as np
 from ultrafine.blocks.messages.perception import StarList, TrackerMap, TranslationEstimate
 from ultrafine.blocks.perception.matching import best_translation
 from ultrafine.blocks.perception.tracker_view import tracker_map
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.messages import take_rows
 from ultrafine.runtime.params import Param
@@ -57,8 +58,8 @@ class StarTracker(Block):
     max_stars = Param(
         60, doc="most detections used, and most stars in the map (the brightest)", min=3, max=500
     )
-    width_px = Param(1280, doc="sensor width, for dropping stars that left", unit="px", min=1)
-    height_px = Param(720, doc="sensor height", unit="px", min=1)
+    width_px = Param(SENSOR.width_px, doc="sensor width: stars beyond it left", unit="px", min=1)
+    height_px = Param(SENSOR.height_px, doc="sensor height", unit="px", min=1)
 
     def start(self) -> None:
         self.map = np.zeros((0, 2))

@@ -16,6 +16,7 @@ import numpy as np
 from ultrafine.blocks.messages.events import EventPacket
 from ultrafine.blocks.messages.pointing import DriftSamples, PointingTruth
 from ultrafine.blocks.messages.stage import StageState
+from ultrafine.blocks.sensor import SENSOR
 from ultrafine.blocks.sim.merge import merge_events
 from ultrafine.blocks.sim.noise import BackgroundActivity
 from ultrafine.blocks.sim.pixels import PixelArray, PixelParams
@@ -53,11 +54,11 @@ class EventCameraSim(Block):
     roll_deg = Param(0.0, doc="roll about the boresight", unit="deg", min=-180, max=180)
     mag_limit = Param(10.0, doc="faintest star simulated", unit="mag")
     epoch_yr = Param(2025.0, doc="epoch for proper motion", unit="yr", min=1900, max=2100)
-    width_px = Param(1280, doc="sensor width", unit="px", min=16, max=8192)
-    height_px = Param(720, doc="sensor height", unit="px", min=16, max=8192)
-    pitch_um = Param(4.86, doc="pixel pitch", unit="um", gt=0)
+    width_px = Param(SENSOR.width_px, doc="sensor width", unit="px", min=16, max=8192)
+    height_px = Param(SENSOR.height_px, doc="sensor height", unit="px", min=16, max=8192)
+    pitch_um = Param(SENSOR.pitch_um, doc="pixel pitch", unit="um", gt=0)
     focal_mm = Param(
-        237.6, doc="focal length (1.5 deg x 0.84 deg with the defaults)", unit="mm", gt=0
+        SENSOR.focal_mm, doc="focal length (1.5 deg x 0.84 deg with the defaults)", unit="mm", gt=0
     )
     psf_sigma_px = Param(1.0, doc="Gaussian PSF width (defocus)", unit="px", min=0.3, max=20)
     flux_mag0_e_per_s = Param(1e8, doc="signal of a magnitude-0 star", unit="e-/s", gt=0)

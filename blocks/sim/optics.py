@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from ultrafine.blocks.sensor import SENSOR
+
 ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 
 
@@ -19,10 +21,10 @@ ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 class Optics:
     """Focal length and sensor; defaults are NOTES.md's (IMX636, 1.5 deg horizontal FOV)."""
 
-    width_px: int = 1280
-    height_px: int = 720
-    pitch_um: float = 4.86
-    focal_mm: float = 237.6
+    width_px: int = SENSOR.width_px
+    height_px: int = SENSOR.height_px
+    pitch_um: float = SENSOR.pitch_um
+    focal_mm: float = SENSOR.focal_mm
 
     @property
     def ifov_arcsec(self) -> float:

@@ -14,6 +14,7 @@ commands arrive and the loop runs.
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -76,6 +77,7 @@ def _tls_graph(repo, tmp_path) -> str:
     assert stage + "control" in text
     text = text.replace(stage + "control", stage + "stage")
     (tmp_path / "tls.yaml").write_text(text)
+    shutil.copytree(repo / "graphs" / "parts", tmp_path / "parts")  # its perception part
     return str(tmp_path / "tls.yaml")
 
 
