@@ -46,19 +46,14 @@ blocks:
   - {name: evaluation, type: ClosedLoopEvaluation, host: desktop}
   # Jetson: perception, estimation, control, the stage driver
   - {name: perception, graph: parts/perception.yaml, host: jetson, params: {window_hz: "${loop_hz}"}}  # batcher .. tracker
-  - {name: kalman, type: TranslationKalmanFilter, host: jetson, params: {q_px_s2: 100.0}}
-  - {name: pid, type: PointingPid, host: jetson, params: {kp: 1.0, lead_ms: 0.0}}
-  - {name: stage, type: CanStage, host: jetson, params: {mode: "${stage}", interface: "${can_interface}", channel: "${can_channel}", simulate_drive: "${simulate_drive}", travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 100.0, command_deadline_ms: "${command_deadline_ms}"}}
+  - {name: control, graph: parts/stage-control.yaml, host: jetson, params: {stage: "${stage}", can_interface: "${can_interface}", can_channel: "${can_channel}", simulate_drive: "${simulate_drive}", command_deadline_ms: "${command_deadline_ms}", max_age_ms: "${max_age_ms}"}}  # kalman, pid, stage
 connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: perception.packets, policy: latest, max_age_ms: "${events_max_age_ms}"}  # crosses
-  - {from: perception.estimate, to: kalman.measurement}
-  - {from: kalman.state, to: pid.estimate, policy: latest, max_age_ms: "${max_age_ms}"}
-  - {from: pid.command, to: stage.command, policy: latest, max_age_ms: "${max_age_ms}"}
-  - {from: stage.state, to: [kalman.stage, pid.stage], hold: true}
-  - {from: stage.state, to: camera.stage, hold: true, policy: latest, max_age_ms: "${state_max_age_ms}"}  # crosses
+  - {from: perception.estimate, to: control.measurement}
+  - {from: control.stage, to: camera.stage, hold: true, policy: latest, max_age_ms: "${state_max_age_ms}"}  # crosses
   - {from: camera.truth, to: evaluation.truth}
-  - {from: kalman.state, to: evaluation.estimate}  # crosses
-  - {from: pid.command, to: evaluation.command}  # crosses
-  - {from: stage.state, to: evaluation.stage, hold: true}  # crosses
+  - {from: control.state, to: evaluation.estimate}  # crosses
+  - {from: control.command, to: evaluation.command}  # crosses
+  - {from: control.stage, to: evaluation.stage, hold: true}  # crosses
 record: {ports: [camera.truth, tracker.estimate, kalman.state, pid.command, stage.state]}

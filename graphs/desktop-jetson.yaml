@@ -48,21 +48,17 @@ blocks:
   - {name: camera, type: EventCameraSim, host: jetson, process: perception, params: {packet_hz: "${loop_hz}"}}
   - {name: perception, graph: parts/perception.yaml, host: jetson, process: perception, params: {window_hz: "${loop_hz}"}}  # batcher .. tracker
   # Jetson, process control: estimation, control and the stage driver
-  - {name: kalman, type: TranslationKalmanFilter, host: jetson, process: control, params: {q_px_s2: 100.0}}
-  - {name: pid, type: PointingPid, host: jetson, process: control, params: {kp: 1.0, lead_ms: 0.0}}
-  - {name: stage, type: CanStage, host: jetson, process: control, params: {mode: "${stage}", interface: "${can_interface}", channel: "${can_channel}", simulate_drive: "${simulate_drive}", travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 100.0, command_deadline_ms: "${command_deadline_ms}"}}
+  - {name: control, graph: parts/stage-control.yaml, host: jetson, process: control, params: {stage: "${stage}", can_interface: "${can_interface}", can_channel: "${can_channel}", simulate_drive: "${simulate_drive}", command_deadline_ms: "${command_deadline_ms}", max_age_ms: "${max_age_ms}"}}  # kalman, pid, stage
   # desktop: evaluation (and the recording below: the monitoring)
   - {name: evaluation, type: ClosedLoopEvaluation, host: desktop}
 connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: perception.packets}
-  - {from: perception.estimate, to: kalman.measurement}
-  - {from: kalman.state, to: pid.estimate, policy: latest, max_age_ms: "${max_age_ms}"}
-  - {from: pid.command, to: stage.command, policy: latest, max_age_ms: "${max_age_ms}"}
-  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage], hold: true}
+  - {from: perception.estimate, to: control.measurement}
+  - {from: control.stage, to: camera.stage, hold: true}
   # to the desktop: never blocking the Jetson
-  - {from: kalman.state, to: evaluation.estimate}
-  - {from: pid.command, to: evaluation.command}
-  - {from: stage.state, to: evaluation.stage, hold: true}
+  - {from: control.state, to: evaluation.estimate}
+  - {from: control.command, to: evaluation.command}
+  - {from: control.stage, to: evaluation.stage, hold: true}
   - {from: camera.truth, to: evaluation.truth}
 record: {ports: [tracker.estimate, kalman.state, pid.command, stage.state], foxglove: true}

@@ -189,8 +189,10 @@ def _broken_ports(ld: LoadContext, doc: LineDict) -> set[str]:
 
 
 def _placed(ld, item, local: str, name: str, spec: BlockSpec, line: int) -> BlockSpec:
-    """The part's block as a graph block: its graph name, the include's host and process."""
+    """The part's block as a graph block: its graph name; the include's host, and its
+    process for the blocks that name none of their own (else the host's own process)."""
     host, process = item.get("host"), item.get("process")
+    own_process = spec.process != DEFAULT_PROCESS
     spec = dataclasses.replace(spec, name=name)
     if spec.host is not None:  # its own host: errors about it are said at the include
         ld.host_lines[name] = line
@@ -200,12 +202,12 @@ def _placed(ld, item, local: str, name: str, spec: BlockSpec, line: int) -> Bloc
         else:
             spec.host = host
             ld.host_lines[name] = item.line("host")
-            if spec.process == DEFAULT_PROCESS:
+            if not own_process:
                 spec.process = host  # a host's own process, as for a block
     if process is not None:
         if not isinstance(process, str) or not process.isidentifier():
             ld.error(item.line("process"), f"part {item['name']!r}: process must be an identifier")
-        else:
+        elif not own_process:
             spec.process = process
     ld.block_lines[name] = line
     return spec

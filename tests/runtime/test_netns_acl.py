@@ -73,11 +73,12 @@ def _tls_graph(repo, tmp_path) -> str:
             f"  {host}:\n    mode: peer\n",
             f"  {host}:\n    mode: peer\n    zenoh_config: zenoh/{host}.json5\n",
         )
-    stage = "{name: stage, type: CanStage, host: jetson, process: "
-    assert stage + "control" in text
-    text = text.replace(stage + "control", stage + "stage")
     (tmp_path / "tls.yaml").write_text(text)
-    shutil.copytree(repo / "graphs" / "parts", tmp_path / "parts")  # its perception part
+    shutil.copytree(repo / "graphs" / "parts", tmp_path / "parts")  # the Jetson's parts
+    part = tmp_path / "parts" / "stage-control.yaml"  # the stage in a process of its own
+    stage = "{name: stage, type: CanStage, "
+    assert stage in part.read_text()
+    part.write_text(part.read_text().replace(stage, stage + "process: stage, "))
     return str(tmp_path / "tls.yaml")
 
 
