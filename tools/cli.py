@@ -25,8 +25,6 @@ BENCHES = {
     "loop": "ultrafine.tools.bench_loop",
     "decode": "ultrafine.tools.bench_decode",
     "link": "ultrafine.tools.bench_link",
-    "open-loop": "ultrafine.tools.open_loop_results",
-    "closed-loop": "ultrafine.tools.closed_loop_results",
 }
 
 CALIBRATIONS = {"latency": "ultrafine.tools.latency_calibration"}

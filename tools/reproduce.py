@@ -28,13 +28,13 @@ import sys
 import time
 from pathlib import Path
 
+from ultrafine.tools.repo_info import git_commit
 from ultrafine.tools.reproduce_cache import Cache, code_version, default_cache_dir
 from ultrafine.tools.reproduce_cells import Cells
 from ultrafine.tools.reproduce_matrix import experiments, make_tasks
 from ultrafine.tools.reproduce_report import render
 from ultrafine.tools.reproduce_runs import run_all
 from ultrafine.tools.reproduce_task import ROWS
-from ultrafine.tools.result_meta import git_commit
 
 DEFAULT_TIMEOUT_S = 3600.0  # per run: the realistic exposure is the longest (~15 min here)
 

@@ -19,11 +19,11 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ultrafine.tools.result_cells import REPO
+from ultrafine.tools.repo_info import REPO
 
 # the sources whose change can change a run's result
 CODE_DIRS = ("blocks", "runtime", "drivers", "graphs")
-CODE_FILES = ("tools/reproduce_task.py", "tools/result_runs.py", "tools/bench_pipeline.py")
+CODE_FILES = ("tools/reproduce_task.py", "tools/run_pool.py", "tools/bench_pipeline.py")
 
 
 def default_cache_dir() -> Path:

@@ -14,10 +14,14 @@ from collections.abc import Iterable
 from typing import Any
 
 from ultrafine.tools.bench_pipeline import PAPER as PAPER_TABLE5
-from ultrafine.tools.closed_loop_cells import PAPER_TABLE4
-from ultrafine.tools.realistic_results import ASTERIA_RMS_ARCSEC
-from ultrafine.tools.result_cells import PAPER_10HZ_ARCSEC, jitter_rms_arcsec, paper_claim
-from ultrafine.tools.result_stats import mean_ci
+from ultrafine.tools.paper_numbers import (
+    ASTERIA_RMS_ARCSEC,
+    PAPER_10HZ_ARCSEC,
+    PAPER_TABLE4,
+    jitter_rms_arcsec,
+    paper_claim,
+)
+from ultrafine.tools.stats import mean_ci
 
 __all__ = [
     "ASTERIA_RMS_ARCSEC",
@@ -31,7 +35,7 @@ __all__ = [
     "ratio",
 ]
 
-# the open-loop experiments and the modes of result_cells whose paper claims they test
+# the open-loop experiments and the modes whose paper claims (paper_numbers.paper_claim) they test
 OPEN_LOOP_MODES = {"open_10hz": "10hz", "open_hf": "hf"}
 
 

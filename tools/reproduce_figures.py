@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ultrafine.tools.closed_loop_plots import CIRCLE_ARCSEC, error_ellipse
-from ultrafine.tools.realistic_results import IFOV_ARCSEC
+from ultrafine.tools.error_ellipse import error_ellipse
+from ultrafine.tools.paper_numbers import CIRCLE_ARCSEC, IFOV_ARCSEC
 from ultrafine.tools.reproduce_cells import (
     PAPER_10HZ_ARCSEC,
     PAPER_TABLE4,

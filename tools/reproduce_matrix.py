@@ -12,7 +12,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from ultrafine.tools.result_cells import GRAPHS, SEED0
+from ultrafine.tools.repo_info import GRAPHS
+
+SEED0 = 1  # seeds 1..N (1 is the graphs' default)
 
 TRAJECTORIES = ("linear", "square", "circle")
 OPEN_NOISES = (0.0, 1e-9, 1e-8, 1e-7, 1e-6)
@@ -275,7 +277,7 @@ def make_tasks(exps: list[Experiment]) -> list[dict[str, Any]]:
                         if point in exp.keep and seed == exp.seed0
                         else "",
                         "columns": list(exp.columns),
-                        # the keys result_runs.failed_result copies into a failed result
+                        # the keys run_pool.failed_result copies into a failed result
                         "mode": exp.key,
                         "trajectory": str(sets.get("trajectory", "")),
                         "noise": float(sets.get("noise", 0.0)),

@@ -2,7 +2,7 @@
 
 :func:`run_all` looks every task up in the
 cache, runs the missing ones ``jobs`` at a time, each in a fresh spawned process with the
-wall-time and memory caps of :func:`~ultrafine.tools.result_runs.run_tasks` (longest
+wall-time and memory caps of :func:`~ultrafine.tools.run_pool.run_tasks` (longest
 first, so that the last job to finish is a short one), stores the new results and
 reports progress.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from typing import Any, TextIO
 
-from ultrafine.tools import result_runs
+from ultrafine.tools import run_pool
 from ultrafine.tools.reproduce_cache import Cache, task_key
 from ultrafine.tools.reproduce_progress import Progress
 from ultrafine.tools.reproduce_task import ROWS, identity, run_task
@@ -41,7 +41,7 @@ def run_all(
         try:
             keys[i] = task_key(task, machine)
         except GraphError as exc:  # a bad graph fails its runs, the others go on
-            res = identity(task, result_runs.failed_result(task, ROWS, str(exc)))
+            res = identity(task, run_pool.failed_result(task, ROWS, str(exc)))
             results[i] = {**res, "cached": False}
             progress.finished(i, res)
             continue
@@ -57,12 +57,12 @@ def run_all(
         progress.finished(int(res["task_id"]), res)
         return ""
 
-    ran = result_runs.run_tasks(
+    ran = run_pool.run_tasks(
         [tasks[i] for i in todo],
         jobs,
         log=lambda line: None,
         timeout_s=timeout_s,
-        memory_gb=result_runs.default_memory_limit_gb(jobs),
+        memory_gb=run_pool.default_memory_limit_gb(jobs),
         run=run_task,
         summary=on_done,
         no_rows=ROWS,

@@ -1,6 +1,6 @@
 """One task of ``ultrafine reproduce``, run in this process: what decides a run's result.
 
-:func:`run_task` runs a graph through :func:`~ultrafine.tools.result_runs.run_graph_task`
+:func:`run_task` runs a graph through :func:`~ultrafine.tools.run_pool.run_graph_task`
 (keeping the rows file the task names), or the compute benchmark of
 :mod:`~ultrafine.tools.bench_pipeline`. This file is part of the cache's code version
 (:mod:`~ultrafine.tools.reproduce_cache`): editing it recomputes every run, editing the
@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from ultrafine.tools import result_runs
+from ultrafine.tools import run_pool
 
 ROWS = "rows"  # the result field holding the kept rows file
 
@@ -40,7 +40,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
                 out["settle_s"] = float(block.params.get("settle_s", 0.0))
         return task["rows_file"] or "trajectory.csv"
 
-    out = result_runs.run_graph_task(
+    out = run_pool.run_graph_task(
         task,
         dict(task["sets"]),
         rows_field=ROWS,
@@ -55,7 +55,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
 def _run_pipeline(task: dict[str, Any]) -> dict[str, Any]:
     from ultrafine.tools import bench_pipeline
 
-    out = result_runs.failed_result(task, ROWS, "")
+    out = run_pool.failed_result(task, ROWS, "")
     wall0 = time.perf_counter()
     try:
         values, counts = bench_pipeline.measure(quick=task["sets"]["sequence_s"] < 35.0)

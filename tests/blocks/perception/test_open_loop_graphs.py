@@ -35,7 +35,7 @@ def test_ten_hz_estimates_track_the_circle(repo, tmp_path, graph):
     m, out = run(repo, tmp_path, graph, "trajectory=circle", "noise=1e-8", "duration_s=6")
     assert KEYS <= set(m)
     assert m["batches"] == 54 and m["tracked_fraction"] == 1.0  # windows ending after 0.5 s
-    assert m["rmse_arcsec"] < 2.0  # the full-length target is 1 arcsec (docs/results-open-loop.md)
+    assert m["rmse_arcsec"] < 2.0  # the full-length target is 1 arcsec (docs/results.md)
     with open(out / "trajectory.csv") as f:
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == ["t_us", "est_x_px", "est_y_px", "true_x_px", "true_y_px"]

@@ -1,9 +1,10 @@
-"""Running the open-loop result tasks, each in a fresh spawned process with time/memory caps.
+"""Running graph tasks (``ultrafine reproduce``'s runs), each in a fresh spawned process
+with time and memory caps.
 
-:func:`make_tasks` lists one task per (mode, trajectory, noise, seed); :func:`run_tasks`
-runs them ``jobs`` at a time, each in its own process (:func:`run_one` there, in a
-temporary run folder), killing a run past its wall-time limit and capping its address
-space, so that one broken or runaway run gives a failed result and the others go on.
+:func:`run_tasks` runs them ``jobs`` at a time, each in its own process (the ``run``
+function given, typically :func:`run_graph_task` in a temporary run folder), killing a run
+past its wall-time limit and capping its address space, so that one broken or runaway run
+gives a failed result and the others go on.
 """
 
 from __future__ import annotations
@@ -16,11 +17,9 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
-
-from ultrafine.tools.result_cells import EXAMPLE, GRAPHS, MODES, SEED0
 
 DEFAULT_TIMEOUT_S = 240.0  # wall time per run before it is killed (cells take seconds)
 
@@ -69,57 +68,6 @@ def run_graph_task(
     return out
 
 
-def run_one(task: dict[str, Any]) -> dict[str, Any]:
-    """Run one (mode, trajectory, noise, seed) in this process, in a temporary run folder;
-    return its metrics (and the trajectory rows if ``task['keep_trajectory']``)."""
-    sets = {"trajectory": task["trajectory"], "noise": float(task["noise"])}
-    sets["duration_s"] = float(task["duration_s"])
-    return run_graph_task(
-        task,
-        sets,
-        rows_field="trajectory_rows",
-        keep_rows=bool(task.get("keep_trajectory")),
-        prefix="ultrafine-open-loop-",
-    )
-
-
-def make_tasks(
-    modes: Iterable[str],
-    trajectories: Iterable[str],
-    noises: Iterable[float],
-    seeds: int,
-    duration_s: float | None,
-    *,
-    table: Mapping[str, Any] = MODES,
-    example: tuple[str, str, float] = EXAMPLE,
-    graph: str | None = None,
-    keep: str = "keep_trajectory",
-) -> list[dict[str, Any]]:
-    """One task per (mode, trajectory, noise, seed); the example cell keeps its trajectory.
-
-    By default the open loop's: modes from ``table`` (:data:`MODES`), each with its own
-    graph unless ``graph`` names one for all; the ``example`` cell's first seed gets
-    ``keep`` set (true), every other task has it false."""
-    tasks = []
-    for mode in modes:
-        m = table[mode]
-        for trajectory in trajectories:
-            for noise in noises:
-                for seed in range(SEED0, SEED0 + seeds):
-                    tasks.append(
-                        {
-                            "mode": mode,
-                            "graph": str(GRAPHS / (graph or m.graph)),
-                            "trajectory": trajectory,
-                            "noise": float(noise),
-                            "seed": seed,
-                            "duration_s": duration_s or m.default_duration_s,
-                            keep: (mode, trajectory, noise) == example and seed == SEED0,
-                        }
-                    )
-    return tasks
-
-
 def default_memory_limit_gb(jobs: int) -> float:
     """Address-space cap per run: 70 % of the machine's memory shared by the jobs, <= 8 GB."""
     try:
@@ -136,7 +84,7 @@ def run_tasks(
     *,
     timeout_s: float | None = None,
     memory_gb: float | None = None,
-    run: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
+    run: Callable[[dict[str, Any]], dict[str, Any]],
     summary: Callable[[dict[str, Any], int, int], str] | None = None,
     no_rows: str = "trajectory_rows",
 ) -> list[dict[str, Any]]:
@@ -145,10 +93,8 @@ def run_tasks(
     A run that goes past ``timeout_s`` of wall time is killed, one that needs more than
     ``memory_gb`` of address space fails inside (MemoryError), one that dies without an
     answer gives a failed result: either way the other runs go on. ``run`` (a module-level
-    function, so that a spawned process can import it) runs one task: by default the
-    open loop's :func:`run_one`; ``summary`` makes its log line; ``no_rows`` names the
-    result's rows field, empty in a failed result."""
-    run = run or run_one
+    function, so that a spawned process can import it) runs one task; ``summary`` makes
+    its log line; ``no_rows`` names the result's rows field, empty in a failed result."""
     summary = summary or _summary
     log = log if log is not None else (lambda line: print(line, file=sys.stderr, flush=True))
     ctx = multiprocessing.get_context("spawn")
