@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from .messages import Message
-from .params import Param, ParamError
+from ultrafine.runtime.messages import Message
+from ultrafine.runtime.params import Param, ParamError
 
 
 @dataclasses.dataclass
@@ -263,7 +263,7 @@ class Block:
 
     def runtime_stats(self) -> dict[str, Any] | None:
         """A read-only summary of this process's runtime: per-block handler time, cycle
-        slips and the latency of edges from other hosts (runtime/runtime_view.py), built
+        slips and the latency of edges from other hosts (runtime/execution/runtime_view.py), built
         when asked. None where no engine runs the block (BlockHarness)."""
         view = getattr(self._context, "runtime_stats", None)
         return view() if view is not None else None

@@ -6,8 +6,8 @@ import inspect
 import re
 from typing import Any
 
-from .block import Block
-from .registry import builtin_blocks
+from ultrafine.runtime.block import Block
+from ultrafine.runtime.registry import builtin_blocks
 
 # Words whose final '.' does not end a sentence ("e.g. a star", "cf. section 4").
 _ABBREVIATIONS = {"e.g", "i.e", "cf", "vs", "approx", "fig", "eq", "al", "resp"}

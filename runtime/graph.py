@@ -1,6 +1,6 @@
 """The validated, resolved form of a graph: what the runtime executes.
 
-:mod:`ultrafine.runtime.loader` builds it from YAML and reports every problem with its
+:mod:`ultrafine.runtime.loading.loader` builds it from YAML and reports every problem with its
 line; nothing here parses text.
 """
 
@@ -10,10 +10,10 @@ import dataclasses
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .block import Block
+from ultrafine.runtime.block import Block
 
 if TYPE_CHECKING:
-    from .graph_record import RecordSpec
+    from ultrafine.runtime.loading.record import RecordSpec
 
 DEFAULT_PROCESS = "main"
 DEFAULT_QUEUE_CAPACITY = 10_000

@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from .messages import Message
-from .wire import dtype_to_json
+from ultrafine.runtime.messages import Message
+from ultrafine.runtime.wire import dtype_to_json
 
 # longest suffix first: "_px_s" before "_s", "_px2" before "_px"
 UNITS = {

@@ -20,7 +20,7 @@ import importlib
 from functools import cache, lru_cache
 from importlib import metadata
 
-from .block import Block
+from ultrafine.runtime.block import Block
 
 GROUP = "ultrafine.blocks"
 

@@ -123,7 +123,7 @@ class ZenohTransport:
                 return unmatched
             time.sleep(0.01)
 
-    # ---- liveliness and queries (the hosts' handshake: runtime/hosts_link.py) ----------
+    # ---- liveliness and queries (the hosts' handshake: runtime/hosts/link.py) ----------
     def announce(self, key: str) -> None:
         """Declare a liveliness token on ``key`` for as long as this session lives."""
         self._declared.append(self.session.liveliness().declare_token(key))

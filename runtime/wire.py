@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .messages import Message, message_type
+from ultrafine.runtime.messages import Message, message_type
 
 MAGIC = b"UFW1"
 ALIGN = 64

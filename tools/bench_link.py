@@ -1,6 +1,6 @@
 """``ultrafine bench link``: latency and event throughput between two hosts over a veth link.
 
-Two network namespaces joined by a veth pair (:mod:`ultrafine.runtime.link_netns`, root
+Two network namespaces joined by a veth pair (:mod:`ultrafine.runtime.hosts.netns`, root
 needed) stand for the Jetson and the desktop; each runs its side of a graph with
 ``ultrafine run GRAPH --host NAME``, so the figures go through everything a deployment
 does: the workers, the hosts' gateway sessions, zenoh over TCP on the link.
@@ -24,7 +24,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ultrafine.runtime.link_netns import VethPair
+from ultrafine.runtime.hosts.netns import VethPair
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
 SRC = "ultrafine.tools.bench_runtime"

@@ -11,7 +11,7 @@ in one process. Target: p99 <= 1 ms at every loop rate.
    40 ms windows, Batcher ``window_hz`` / ``window_ms``; ``500hz_200ms``: the flexure
    configuration of the results, 500 Hz with sliding 200 ms windows, flexure stage and a
    0.7 um 5 Hz dither) and its blocks, with the graph's
-   parameters and seed, are each put in a :class:`~ultrafine.runtime.harness.BlockHarness`
+   parameters and seed, are each put in a :class:`~ultrafine.runtime.execution.harness.BlockHarness`
    and wired by hand, the output of one fed into the next, the loop closed as in the graph
    (pointing -> camera; pid -> stage; stage state -> camera, tracker, pid). The simulated
    sky (pointing, camera) and the stage run outside the timed part; the timed part starts
@@ -44,10 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ultrafine.runtime.execution.harness import BlockHarness
+from ultrafine.runtime.execution.runner import run_graph
 from ultrafine.runtime.graph import Graph
-from ultrafine.runtime.harness import BlockHarness
-from ultrafine.runtime.loader import GraphError, load_graph
-from ultrafine.runtime.runner import run_graph
+from ultrafine.runtime.loading.loader import GraphError, load_graph
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 from ultrafine.tools.benchkit import ns_percentile_ms as _ms
 

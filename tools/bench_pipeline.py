@@ -7,7 +7,7 @@
 2. The packets go through a :class:`~ultrafine.blocks.perception.batcher.Batcher` (10 ms
    windows, its ``frame`` output), timed per packet (one packet, one batch).
 3. Each batch's frame goes through the pipeline, each block alone in a
-   :class:`~ultrafine.runtime.harness.BlockHarness`, wired by hand, each call timed with
+   :class:`~ultrafine.runtime.execution.harness.BlockHarness`, wired by hand, each call timed with
    ``time.perf_counter_ns``: denoise (HotPixelFilter + MedianFilter, sparse backend), star
    detection (StarDetector), association + estimation (StarTracker + TranslationKalmanFilter).
    The system time of a batch is the sum of its stages.
@@ -37,7 +37,7 @@ from ultrafine.blocks.perception.star_detector import StarDetector
 from ultrafine.blocks.perception.star_tracker import StarTracker
 from ultrafine.blocks.sim.event_camera import EventCameraSim
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 from ultrafine.tools.benchkit import ns_percentile_ms as _ms
 from ultrafine.tools.perception_chain import ReplayChain

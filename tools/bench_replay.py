@@ -31,9 +31,9 @@ import numpy as np
 from ultrafine.blocks.io.event_file_source import EventFileSource
 from ultrafine.drivers.eventfiles.errors import EventFileError
 from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
+from ultrafine.runtime.execution.results import host_info, versions
 from ultrafine.runtime.params import ParamError
-from ultrafine.runtime.results import host_info, versions
 from ultrafine.tools.benchkit import write_json
 from ultrafine.tools.perception_chain import ReplayChain
 from ultrafine.tools.reference_pipeline import ReferenceTracker

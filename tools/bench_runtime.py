@@ -1,8 +1,9 @@
 """``ultrafine bench runtime``: latency and throughput of the runtime, through the real framework.
 
 Each measurement is a real graph (blocks below, typed ``ultrafine.tools.bench_runtime:...``)
-written to a temporary YAML file and run by :func:`ultrafine.runtime.runner.run_graph`, so it
-goes through the engine, the scheduler, the supervisor, the worker processes and zenoh:
+written to a temporary YAML file and run by
+:func:`ultrafine.runtime.execution.runner.run_graph`, so it goes through the engine, the
+scheduler, the supervisor, the worker processes and zenoh:
 
 1. ``hop``: one in-process hop, publish -> start of the receiving handler, in virtual time in
    one process; one message per timer tick, so a message never waits behind others.
@@ -25,10 +26,10 @@ from typing import Any
 import numpy as np
 
 from ultrafine.runtime.block import Block, Input, Output, every, on
-from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
 from ultrafine.runtime.messages import Blob
 from ultrafine.runtime.params import Param
-from ultrafine.runtime.runner import run_graph
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
 STAMPS = ("perf_counter_ns", "monotonic_ns")

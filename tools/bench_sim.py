@@ -2,12 +2,12 @@
 
 1. ``circle``: the paper's 45 s circle trajectory at the default settings
    (graphs/sim-events.yaml, trajectory=circle, noise=1e-8), run through the real framework
-   by :func:`ultrafine.runtime.runner.run_graph` three times; the median realtime factor
+   by :func:`ultrafine.runtime.execution.runner.run_graph` three times; the median realtime factor
    (graph time / wall time of the run, start-up included) and the camera's per-tick median
    from run.json.
 2. ``noise``: the event generator when background activity dominates (shot noise at
    ``NOISE_SHOT_HZ`` per pixel on the full sensor, a still sky): events per second of wall
-   time, the camera block alone in a :class:`~ultrafine.runtime.harness.BlockHarness`,
+   time, the camera block alone in a :class:`~ultrafine.runtime.execution.harness.BlockHarness`,
    timing only its ticks.
 3. scaling: the cost per tick as the number of stars in view grows (``mag_limit``) and as
    the event rate grows (``shot_rate_hz``), each a short circle run of the same graph.
@@ -22,9 +22,9 @@ import time
 from pathlib import Path
 
 from ultrafine.blocks.sim.event_camera import EventCameraSim
-from ultrafine.runtime.harness import BlockHarness
-from ultrafine.runtime.loader import load_graph
-from ultrafine.runtime.runner import run_graph
+from ultrafine.runtime.execution.harness import BlockHarness
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
 from ultrafine.tools.benchkit import Targets, run_bench, verdict_for
 
 GRAPH = Path(__file__).resolve().parent.parent / "graphs" / "sim-events.yaml"

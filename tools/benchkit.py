@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ultrafine.runtime.results import host_info, versions
+from ultrafine.runtime.execution.results import host_info, versions
 
 #: name -> (label, unit, target or None, "max" (at most) or "min" (at least))
 Targets = dict[str, tuple[str, str, float | None, str]]

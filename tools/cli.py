@@ -14,8 +14,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from ultrafine.runtime.loader import GraphError, load_graph
-from ultrafine.runtime.yamlsrc import parse_scalar
+from ultrafine.runtime.loading.loader import GraphError, load_graph
+from ultrafine.runtime.loading.yamlsrc import parse_scalar
 
 BENCHES = {
     "runtime": "ultrafine.tools.bench_runtime",
@@ -73,9 +73,9 @@ def _load(args: argparse.Namespace):
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from ultrafine.runtime.progress import summary_table
-    from ultrafine.runtime.results import default_out_dir
-    from ultrafine.runtime.runner import run_graph
+    from ultrafine.runtime.execution.progress import summary_table
+    from ultrafine.runtime.execution.results import default_out_dir
+    from ultrafine.runtime.execution.runner import run_graph
 
     graph = _load(args)
     if graph is None:
@@ -85,7 +85,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.host not in graph.hosts:
             known = ", ".join(graph.hosts) or "none: it has no hosts: section"
             return _usage_error(f"--host {args.host}: {args.graph} has hosts {known}")
-        from ultrafine.runtime.hosts_run import run_host
+        from ultrafine.runtime.hosts.run import run_host
 
         outcome = run_host(graph, args.host, out_dir, wait_s=args.wait_s, record=bool(args.record))
     else:
@@ -96,7 +96,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             if not problem.startswith("block "):
                 print(f"ultrafine: {problem}", file=sys.stderr)
     elif not args.quiet:
-        from ultrafine.runtime.link_stats import format_links
+        from ultrafine.runtime.hosts.link_stats import format_links
 
         print(summary_table(outcome.run, metrics) + format_links(outcome.run))
     print(f"results in {out_dir}")  # after the table, on its stream (with --quiet, alone)
@@ -142,7 +142,7 @@ def cmd_messages(args: argparse.Namespace) -> int:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    from ultrafine.runtime.diagram import to_dot, to_mermaid
+    from ultrafine.runtime.loading.diagram import to_dot, to_mermaid
 
     graph = _load(args)
     if graph is None:
@@ -174,8 +174,8 @@ def _inspect_formats() -> list[str]:
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     if args.file.lower().endswith(".mcap"):  # a recording (docs/recording.md)
-        from ultrafine.runtime.recording_inspect import main as inspect_recording
-        from ultrafine.runtime.recording_read import RecordingError
+        from ultrafine.runtime.recording.inspect import main as inspect_recording
+        from ultrafine.runtime.recording.read import RecordingError
 
         try:
             print(inspect_recording(args.file, as_json=args.json), end="")

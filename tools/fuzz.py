@@ -25,7 +25,7 @@ REPO = Path(__file__).resolve().parent.parent
 FILES = {
     "event file decoders": "tests/drivers/eventfiles/test_fuzz_decoders.py",
     "wire decoder": "tests/runtime/test_wire_fuzz.py",
-    "graph loader": "tests/runtime/test_loader_fuzz.py",
+    "graph loader": "tests/runtime/loading/test_loader_fuzz.py",
 }
 
 

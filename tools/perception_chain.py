@@ -1,6 +1,6 @@
 """Perception v2 as the replay graph runs it (batcher -> EventStarTracker), for benchmarks.
 
-Each block sits in a :class:`~ultrafine.runtime.harness.BlockHarness` that captures only
+Each block sits in a :class:`~ultrafine.runtime.execution.harness.BlockHarness` that captures only
 the ports ``graphs/replay-open-loop.yaml`` wires, so the blocks do the work they do in the
 graph and no more (the batcher builds no frames).
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 from ultrafine.blocks.messages.events import EventPacket
 from ultrafine.blocks.perception.batcher import Batcher
 from ultrafine.blocks.perception.event_star_tracker import EventStarTracker
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 class ReplayChain:

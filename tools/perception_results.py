@@ -17,7 +17,7 @@ import datetime
 from pathlib import Path
 
 from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
-from ultrafine.runtime.results import host_info, versions
+from ultrafine.runtime.execution.results import host_info, versions
 from ultrafine.tools.bench_replay import measure, scores_of, timings
 
 WINDOW_MS = 10.0

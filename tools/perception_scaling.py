@@ -22,8 +22,8 @@ import numpy as np
 from ultrafine.blocks.messages.events import EventPacket
 from ultrafine.blocks.messages.perception import EventBatch
 from ultrafine.blocks.perception.event_star_tracker import EventStarTracker
-from ultrafine.runtime.harness import BlockHarness
-from ultrafine.runtime.results import host_info
+from ultrafine.runtime.execution.harness import BlockHarness
+from ultrafine.runtime.execution.results import host_info
 from ultrafine.tools.perception_chain import ReplayChain
 from ultrafine.tools.synthetic_events import random_sky, star_events, still
 

@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if wanted:
         exps = [e for e in exps if e.key in wanted]
-    from ultrafine.runtime.results import host_info
+    from ultrafine.runtime.execution.results import host_info
 
     host = host_info()
     wall0 = time.perf_counter()

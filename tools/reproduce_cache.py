@@ -1,7 +1,7 @@
 """The result cache of ``ultrafine reproduce``: a run is keyed by what decides its outcome.
 
 The key of a graph run is the sha256 of its resolved graph (vars substituted, overrides and
-seed applied, as :func:`~ultrafine.runtime.loader.load_graph` gives it), of the code
+seed applied, as :func:`~ultrafine.runtime.loading.loader.load_graph` gives it), of the code
 version (every source file of the blocks, runtime, drivers and graphs, and the task runner),
 and of what the run keeps (rows file and columns). Editing a block, a graph or a var
 therefore recomputes exactly the runs it touches; editing the report or the figures
@@ -46,7 +46,7 @@ def code_version() -> str:
 
 def resolved_graph(task: dict[str, Any]) -> str:
     """The task's graph as loaded (canonical JSON, without the file's own path)."""
-    from ultrafine.runtime.loader import load_graph
+    from ultrafine.runtime.loading.loader import load_graph
 
     graph = load_graph(Path(task["graph"]), dict(task["sets"]), seed=task["seed"])
     doc = dataclasses.asdict(graph)

@@ -30,7 +30,7 @@ def run_all(
 ) -> list[dict[str, Any]]:
     """Every task's result, in task order; each has ``cached`` (true: from the cache).
     The experiments named in ``fresh`` are computed again even where cached."""
-    from ultrafine.runtime.loader import GraphError
+    from ultrafine.runtime.loading.loader import GraphError
 
     stream = stream if stream is not None else sys.stderr
     progress = Progress(tasks, jobs, stream)

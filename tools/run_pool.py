@@ -39,8 +39,8 @@ def run_graph_task(
     and (if ``keep_rows``) the rows of its rows file, as floats (only ``columns`` if given)
     in ``rows_field``. ``prepare(graph, result)`` may note what the loaded graph says in
     the result and names the rows file (default trajectory.csv)."""
-    from ultrafine.runtime.loader import GraphError, load_graph
-    from ultrafine.runtime.runner import run_graph
+    from ultrafine.runtime.execution.runner import run_graph
+    from ultrafine.runtime.loading.loader import GraphError, load_graph
 
     out = failed_result(task, rows_field, "")
     out["problems"] = []

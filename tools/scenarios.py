@@ -60,8 +60,8 @@ def scenario(family: str, seed: int) -> dict:
 
 def record(family: str, seed: int, out: Path, duration_s: float) -> Path:
     """Simulate one scenario into ``out/<family>-s<seed>/`` (events.raw, truth.csv)."""
-    from ultrafine.runtime.loader import load_graph
-    from ultrafine.runtime.runner import run_graph
+    from ultrafine.runtime.execution.runner import run_graph
+    from ultrafine.runtime.loading.loader import load_graph
 
     folder = out / f"{family}-s{seed}"
     graph_path = resources.files("ultrafine.graphs") / "sim-record-events.yaml"

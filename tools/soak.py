@@ -26,8 +26,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ultrafine.runtime.engine import ProcessEngine
-from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.execution.engine import ProcessEngine
+from ultrafine.runtime.loading.loader import load_graph
 
 from . import soak_faults, soak_probe
 from .soak_report import markdown

@@ -16,7 +16,7 @@ work. docs/control.md ("Defaults by rate and stage") gives the measurements behi
 from __future__ import annotations
 
 from ultrafine.drivers.stage_models import FlexureParams, StepperParams
-from ultrafine.runtime.graph_derive import AUTO, Derived
+from ultrafine.runtime.loading.derive import AUTO, Derived
 
 WINDOW_MS = 200.0  # the least event window
 WINDOW_PERIODS = 2  # and at least this many loop periods

@@ -21,7 +21,7 @@ import ultrafine.blocks.messages.perception  # noqa: F401 - registers the messag
 import ultrafine.blocks.messages.stage  # noqa: F401
 from ultrafine.blocks.monitor.frame_image import frame_png
 from ultrafine.blocks.monitor.snapshot import MonitorInputs, ViewSettings, build_snapshot
-from ultrafine.runtime.recording_read import RecordingError, read_messages
+from ultrafine.runtime.recording.read import RecordingError, read_messages
 from ultrafine.runtime.wire import WireError, decode
 
 ROLES = {

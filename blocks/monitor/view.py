@@ -9,7 +9,7 @@ from pathlib import Path
 from ultrafine.blocks.monitor.page import page_html
 from ultrafine.blocks.monitor.recording_view import RecordedRun, RecordingSource
 from ultrafine.runtime.monitor_server import DEFAULT_ADDRESS, MonitorServer, MonitorServerError
-from ultrafine.runtime.recording_read import RecordingError
+from ultrafine.runtime.recording.read import RecordingError
 
 
 def serve_recording(

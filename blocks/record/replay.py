@@ -29,7 +29,7 @@ class RecordingSource(Block):
         name = params.get("message_type") or ""
         if not name:
             # mcap loads only when a graph replays a recording, not for block listings
-            from ultrafine.runtime.recording_read import RecordingError, topic_type
+            from ultrafine.runtime.recording.read import RecordingError, topic_type
 
             try:
                 found = topic_type(params["path"], params["port"])
@@ -45,7 +45,7 @@ class RecordingSource(Block):
             raise ParamError(f"unknown message type {name!r} (known: {known})") from None
 
     def start(self) -> None:
-        from ultrafine.runtime.recording_read import read_messages
+        from ultrafine.runtime.recording.read import read_messages
 
         self._type = self.output_type(self._params, "out")
         self._messages = read_messages(self.path, {self.port})

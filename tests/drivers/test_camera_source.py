@@ -14,10 +14,10 @@ from event_fixtures import EVENTS, need
 
 from ultrafine.blocks.io.camera_source import CameraSource
 from ultrafine.drivers.eventfiles.aedat4 import open_aedat4
-from ultrafine.runtime.harness import BlockHarness
-from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.execution.harness import BlockHarness
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
 from ultrafine.runtime.params import ParamError
-from ultrafine.runtime.runner import run_graph
 
 DVX = EVENTS / "dvxplorer_sample.aedat4"
 SPAN_US = 589_917  # first to last event of the recording

@@ -15,7 +15,7 @@ from ultrafine.drivers.stage_models import (
     STATUS_LIMIT_X,
     STATUS_RECENTRE,
 )
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 PARAMS = {
     "simulate_drive": True,

@@ -12,7 +12,7 @@ import pytest
 from ultrafine.blocks.messages.stage import CommandOrder, StageCommand
 from ultrafine.blocks.stage.can_stage import CanStage
 from ultrafine.blocks.stage.simulated_stage import SimulatedStage
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 STAGE = {"model": "flexure", "latency_ms": 0.0, "hysteresis_um": 0.0}
 

@@ -18,7 +18,7 @@ from ultrafine.blocks.stage.can_stage import CanStage
 from ultrafine.blocks.stage.command_ttl import CommandTtl, expiry_us
 from ultrafine.blocks.stage.simulated_stage import SimulatedStage
 from ultrafine.drivers.stage_models import STATUS_HOLD
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 
 STAGE = {"model": "flexure", "latency_ms": 0.0, "hysteresis_um": 0.0}

@@ -10,9 +10,9 @@ import textwrap
 
 from ultrafine.blocks.control.pid import PointingPid
 from ultrafine.blocks.messages.perception import FilterState
-from ultrafine.runtime.engine import ProcessEngine
-from ultrafine.runtime.harness import BlockHarness
-from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.execution.engine import ProcessEngine
+from ultrafine.runtime.execution.harness import BlockHarness
+from ultrafine.runtime.loading.loader import load_graph
 
 GRAPH = """\
 clock: realtime

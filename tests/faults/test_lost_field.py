@@ -12,7 +12,7 @@ from ultrafine.blocks.control.pid import PointingPid
 from ultrafine.blocks.messages.perception import StarList
 from ultrafine.blocks.perception.kalman import TranslationKalmanFilter
 from ultrafine.blocks.perception.star_tracker import StarTracker
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 RNG = np.random.default_rng(3)
 SKY = np.column_stack([RNG.uniform(100, 1180, 12), RNG.uniform(80, 640, 12)])

@@ -10,7 +10,7 @@ import pytest
 
 from ultrafine.blocks.messages.perception import TranslationEstimate
 from ultrafine.blocks.perception.kalman import TranslationKalmanFilter
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 
 PARAMS = {"adapt_rate": 0.0, "maneuver_after": 4, "reset_after": 4}

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from ultrafine.drivers.stage_models import STATUS_HOLD
-from ultrafine.runtime.graph_problems import GraphError
-from ultrafine.runtime.hang_watch import Heartbeat
-from ultrafine.runtime.loader import load_graph
-from ultrafine.runtime.runner import run_graph
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
+from ultrafine.runtime.loading.problems import GraphError
+from ultrafine.runtime.processes.hang_watch import Heartbeat
 
 HANG_TIMEOUT_S = 1.0
 

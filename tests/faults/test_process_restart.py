@@ -11,9 +11,9 @@ import json
 import numpy as np
 import pytest
 
-from ultrafine.runtime.graph_problems import GraphError
-from ultrafine.runtime.loader import load_graph
-from ultrafine.runtime.runner import run_graph
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
+from ultrafine.runtime.loading.problems import GraphError
 
 GRAPH = """\
 clock: realtime

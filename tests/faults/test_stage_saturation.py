@@ -13,7 +13,7 @@ from ultrafine.blocks.messages.perception import FilterState, TranslationEstimat
 from ultrafine.blocks.messages.stage import StageCommand
 from ultrafine.blocks.perception.kalman import TranslationKalmanFilter
 from ultrafine.blocks.stage.simulated_stage import SimulatedStage
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 PITCH = 4.86
 KF = {"q_px_s2": 1e-6, "adapt_rate": 0.0}

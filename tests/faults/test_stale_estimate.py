@@ -9,7 +9,7 @@ import pytest
 
 from ultrafine.blocks.control.pid import PointingPid
 from ultrafine.blocks.messages.perception import FilterState
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 PITCH = 4.86
 PARAMS = {"kp": 0.5, "ki_hz": 2.0, "coast_ms": 500.0, "command_hz": 100.0}

@@ -15,7 +15,7 @@ from ultrafine.blocks.control.pid import PointingPid
 from ultrafine.blocks.control.step_gain import StepGainEstimator
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
 from ultrafine.blocks.stage.simulated_stage import SimulatedStage
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 
 PITCH = 4.86

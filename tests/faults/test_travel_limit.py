@@ -13,7 +13,7 @@ from ultrafine.drivers.stage_models import (
     STATUS_MOVING,
     STATUS_RECENTRE,
 )
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 # a 50 nm x 2000 steps/s stepper: 100 um/s, so the 5 um travel is reached in ~50 ms
 STAGE = {

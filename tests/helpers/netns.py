@@ -19,8 +19,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from ultrafine.runtime.link_netns import ADDRESSES, VethPair
-from ultrafine.runtime.recording_read import RecordingError, read_messages
+from ultrafine.runtime.hosts.netns import ADDRESSES, VethPair
+from ultrafine.runtime.recording.read import RecordingError, read_messages
 
 CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 JETSON_IP, DESKTOP_IP = ADDRESSES

@@ -43,7 +43,7 @@ def test_every_block_of_ours_is_an_entry_point_named_by_its_type():
 
 LAZY = """
 import sys
-from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.loading.loader import load_graph
 graph = load_graph("graphs/sim-closed-loop.yaml")
 assert "stage" in graph.blocks
 loaded = [m for m in ("canopen", "can", "ultrafine.blocks.stage.can_stage",
@@ -61,7 +61,7 @@ def test_a_graph_loads_only_the_blocks_it_uses():
 WITHOUT_NUMBA = """
 import sys
 sys.modules["numba"] = None  # import numba now fails as if it were not installed
-from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.loading.loader import load_graph
 from ultrafine.runtime.registry import resolve
 graph = load_graph("graphs/sim-closed-loop.yaml")
 assert "camera" in graph.blocks

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from ultrafine.runtime.loader import load_graph
-from ultrafine.runtime.runner import run_graph
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
 from ultrafine.tools import bench_replay
 
 

@@ -153,7 +153,7 @@ def test_progress_line_on_a_terminal_and_not_when_quiet(repo, tmp_path):
 
 
 def test_set_values_are_yaml_scalars_or_flow_collections():
-    from ultrafine.runtime.yamlsrc import parse_scalar
+    from ultrafine.runtime.loading.yamlsrc import parse_scalar
 
     assert parse_scalar("1e-8") == 1e-8 and parse_scalar("true") is True
     assert parse_scalar("[47, 83.5]") == [47, 83.5]

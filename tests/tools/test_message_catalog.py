@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
 from ultrafine.runtime.message_schema import as_markdown
-from ultrafine.runtime.recording_read import read_messages
-from ultrafine.runtime.runner import run_graph
+from ultrafine.runtime.recording.read import read_messages
 from ultrafine.runtime.wire import decode, dtype_to_json
 from ultrafine.tools.message_catalog import our_message_types
 

@@ -9,7 +9,7 @@ import pytest
 
 from ultrafine.drivers.eventfiles.reader import read_all
 from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
-from ultrafine.runtime.loader import load_graph
+from ultrafine.runtime.loading.loader import load_graph
 from ultrafine.tools.scenarios import FAMILIES, record, scenario
 
 GRAPH = str(resources.files("ultrafine.graphs") / "sim-record-events.yaml")

@@ -8,7 +8,7 @@ import pytest
 from ultrafine.blocks.control.dither import START_FRACTION, Dither
 from ultrafine.blocks.control.pid import PointingPid
 from ultrafine.blocks.messages.perception import FilterState
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 def test_a_fixed_dither_is_always_its_radius_on_a_circle():

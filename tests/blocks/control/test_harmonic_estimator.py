@@ -15,7 +15,7 @@ from ultrafine.blocks.control.pid import PointingPid
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
 from ultrafine.blocks.messages.harmonics import HarmonicModel
 from ultrafine.blocks.messages.perception import FilterState, StarList
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 
 IFOV_ARCSEC = 4.219

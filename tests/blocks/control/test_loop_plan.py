@@ -9,7 +9,7 @@ from ultrafine.blocks.control.loop_plan import (
     WINDOW_MS,
     closed_loop_vars,
 )
-from ultrafine.runtime.graph_derive import AUTO
+from ultrafine.runtime.loading.derive import AUTO
 
 AUTOS = {"window_ms": AUTO, "dither_um": AUTO, "dither_hz": AUTO}
 

@@ -8,7 +8,7 @@ import pytest
 from ultrafine.blocks.control.pid import PointingPid
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageState
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 def est(t_us, x, y, valid=True, vx=0.0, vy=0.0):

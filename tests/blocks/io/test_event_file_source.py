@@ -12,7 +12,7 @@ from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.drivers.eventfiles.reader import read_all
 from ultrafine.drivers.eventfiles.truth_csv import write_truth_csv
 from ultrafine.drivers.eventfiles.writers import write_events
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 
 PEDESTRIANS = FIXTURES / "evt3_pedestrians_head.raw"

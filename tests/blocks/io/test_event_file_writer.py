@@ -11,7 +11,7 @@ from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
 from ultrafine.blocks.messages.pointing import PointingTruth
 from ultrafine.drivers.eventfiles.reader import open_events, read_all
 from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from ultrafine.blocks.monitor.recording_view import MONITOR_PORTS, RecordedRun, RecordingSource
-from ultrafine.runtime.loader import load_graph
-from ultrafine.runtime.runner import run_graph
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -13,7 +13,7 @@ import pytest
 from ultrafine.blocks.messages.perception import EventFrame, FilterState, StarList
 from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.monitor.recording_view import RecordedRun
-from ultrafine.runtime.recording import Recorder
+from ultrafine.runtime.recording.writer import Recorder
 
 CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 HAVE_RERUN = importlib.util.find_spec("rerun") is not None

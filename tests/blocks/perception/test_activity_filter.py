@@ -8,7 +8,7 @@ from events_util import merged, noise_events, star_events
 from ultrafine.blocks.messages.perception import EventBatch
 from ultrafine.blocks.perception.activity_filter import BackgroundActivityFilter
 from ultrafine.blocks.perception.framer import Framer
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 def reference(batches, dt, width, height):

@@ -6,7 +6,7 @@ import numpy as np
 from events_util import events, packet
 
 from ultrafine.blocks.perception.batcher import Batcher
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 def test_fixed_windows_including_empty_ones():

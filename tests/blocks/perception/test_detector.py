@@ -7,7 +7,7 @@ import pytest
 from events_util import events, frame, merged, noise_events, star_events
 
 from ultrafine.blocks.perception.star_detector import StarDetector
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 def detect(ev, **params):

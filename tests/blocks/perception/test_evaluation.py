@@ -8,7 +8,7 @@ import pytest
 from ultrafine.blocks.messages.perception import TranslationEstimate
 from ultrafine.blocks.messages.pointing import PointingTruth
 from ultrafine.blocks.perception.open_loop_evaluation import OpenLoopEvaluation
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 def truth(t0, t1):

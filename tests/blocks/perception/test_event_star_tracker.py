@@ -10,7 +10,7 @@ from ultrafine.blocks.messages.events import EVENT_DTYPE
 from ultrafine.blocks.messages.perception import EventBatch
 from ultrafine.blocks.messages.stage import StageState
 from ultrafine.blocks.perception.event_star_tracker import EventStarTracker
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.tools.synthetic_events import random_sky as sky
 from ultrafine.tools.synthetic_events import star_events as events_of
 from ultrafine.tools.synthetic_events import still

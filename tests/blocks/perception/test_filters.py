@@ -9,7 +9,7 @@ from events_util import events, frame, merged, noise_events, star_events
 
 from ultrafine.blocks.perception.hot_pixels import HotPixelFilter
 from ultrafine.blocks.perception.median_filter import MedianFilter
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 def opencv_median(f, k):

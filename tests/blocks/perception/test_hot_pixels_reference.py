@@ -9,7 +9,7 @@ import numpy as np
 
 from ultrafine.blocks.messages.perception import EventFrame
 from ultrafine.blocks.perception.hot_pixels import HotPixelFilter
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.messages import take_rows
 
 DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1])

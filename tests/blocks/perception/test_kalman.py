@@ -8,7 +8,7 @@ import pytest
 from ultrafine.blocks.messages.perception import TranslationEstimate
 from ultrafine.blocks.messages.stage import StageCommand
 from ultrafine.blocks.perception.kalman import TranslationKalmanFilter
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 COV = np.eye(2) * 0.01
 

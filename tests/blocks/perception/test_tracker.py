@@ -7,7 +7,7 @@ import pytest
 
 from ultrafine.blocks.messages.perception import StarList
 from ultrafine.blocks.perception.star_tracker import StarTracker
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 RNG = np.random.default_rng(0)
 SKY = np.column_stack([RNG.uniform(100, 1180, 12), RNG.uniform(80, 640, 12)])

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from ultrafine.runtime.graph_problems import GraphError
-from ultrafine.runtime.loader import load_graph
-from ultrafine.runtime.recording_read import read_messages
-from ultrafine.runtime.runner import run_graph
+from ultrafine.runtime.execution.runner import run_graph
+from ultrafine.runtime.loading.loader import load_graph
+from ultrafine.runtime.loading.problems import GraphError
+from ultrafine.runtime.recording.read import read_messages
 from ultrafine.runtime.wire import decode
 
 REPLAY = """

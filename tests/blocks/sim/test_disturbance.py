@@ -12,7 +12,7 @@ from ultrafine.blocks.sim.disturbance import (
     paper_jitter_sigma_arcsec,
 )
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
 
 

@@ -9,7 +9,7 @@ from sky import DEC0, RA0, write_field
 from ultrafine.blocks.messages.stage import StageState
 from ultrafine.blocks.sim.event_camera import EventCameraSim
 from ultrafine.blocks.sim.pointing_disturbance import PointingDisturbance
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 QUIET = {"leak_rate_hz": 0.0, "shot_rate_hz": 0.0, "hot_pixels": 0}
 

@@ -9,7 +9,7 @@ import textwrap
 
 import pytest
 
-from ultrafine.runtime.loader import GraphError, load_graph
+from ultrafine.runtime.loading.loader import GraphError, load_graph
 
 CLI = [sys.executable, "-m", "ultrafine.tools.cli"]
 

@@ -17,7 +17,7 @@ from ultrafine.drivers.stage_models import (
     StepperParams,
     StepperStage,
 )
-from ultrafine.runtime.harness import BlockHarness
+from ultrafine.runtime.execution.harness import BlockHarness
 
 
 def run(stage, seconds, dt=1e-3):

@@ -1,0 +1,1 @@
+"""Multi-process runs: the supervisor, its workers, restarts and hang detection."""

@@ -1,0 +1,1 @@
+"""MCAP recordings: the writer, the reader, the remote recorder, the JSON mirror, inspect."""
