@@ -83,31 +83,46 @@ def _groups(graph: Graph) -> list[tuple[str | None, list[str]]]:
     return [(h, graph.processes_on(h)) for h in graph.hosts]
 
 
-def to_mermaid(graph: Graph, collapsed: bool = False) -> str:
-    """Mermaid flowchart text; ``collapsed``: each part drawn as one node."""
-    lines = ["flowchart LR"]
-    budget = cross_host_budget(graph) if graph.hosts else {}
-    nodes, edges = _nodes_and_edges(graph, collapsed)
+def _clusters(graph: Graph, nodes: list[_Node], opening, closing, drawn) -> list[str]:
+    """The nodes inside their clusters (host, process, part), as lines: ``opening(kind,
+    name, label, pad)`` and ``closing(pad)`` give a cluster's first and last lines,
+    ``drawn(node, pad)`` a node's line."""
+    lines: list[str] = []
     for host, processes in _groups(graph):
-        pad = "  " if host is None else "    "
+        depth = 1 if host is None else 2
         if host is not None:
-            lines.append(f'  subgraph host_{host}["host {host}"]')
+            lines += opening(f"host_{host}", f"host {host}", "  ")
         for process in processes:
-            lines.append(f'{pad}subgraph {process}["process {process}"]')
+            pad = "  " * depth
+            lines += opening(process, f"process {process}", pad)
             here = [n for n in nodes if n.process == process]
             for part in dict.fromkeys(n.part for n in here):
-                inner = pad + ("  " if part is None else "    ")
+                inner = pad + "  "
                 if part is not None:
-                    path = graph.parts[part].path.name
-                    lines.append(f'{pad}  subgraph part_{part}_{process}["part {part} ({path})"]')
-                for node in (n for n in here if n.part == part):
-                    name, kind = node.label.split("|")
-                    lines.append(f'{inner}{node.id}["{name}<br/><i>{kind}</i>"]')
+                    label = f"part {part} ({graph.parts[part].path.name})"
+                    lines += opening(f"part_{part}_{process}", label, inner)
+                lines += [drawn(n, inner + ("  " if part else "")) for n in here if n.part == part]
                 if part is not None:
-                    lines.append(f"{pad}  end")
-            lines.append(f"{pad}end")
+                    lines.append(closing(inner))
+            lines.append(closing(pad))
         if host is not None:
-            lines.append("  end")
+            lines.append(closing("  "))
+    return lines
+
+
+def to_mermaid(graph: Graph, collapsed: bool = False) -> str:
+    """Mermaid flowchart text; ``collapsed``: each part drawn as one node."""
+    budget = cross_host_budget(graph) if graph.hosts else {}
+    nodes, edges = _nodes_and_edges(graph, collapsed)
+
+    def drawn(node: _Node, pad: str) -> str:
+        name, kind = node.label.split("|")
+        return f'{pad}{node.id}["{name}<br/><i>{kind}</i>"]'
+
+    lines = ["flowchart LR"] + _clusters(
+        graph, nodes, lambda id_, label, pad: [f'{pad}subgraph {id_}["{label}"]'],
+        lambda pad: f"{pad}end", drawn,
+    )  # fmt: skip
     for edge, src, dst, ports in edges:
         arrow = "==>" if edge.label in budget else ("-.->" if edge.breaks_cycles else "-->")
         lines.append(f'  {src} {arrow}|"{_edge_note(edge, budget, ports)}"| {dst}')
@@ -116,32 +131,20 @@ def to_mermaid(graph: Graph, collapsed: bool = False) -> str:
 
 def to_dot(graph: Graph, collapsed: bool = False) -> str:
     """Graphviz dot text; ``collapsed``: each part drawn as one node."""
-    lines = [f'digraph "{graph.name}" {{', "  rankdir=LR;", "  node [shape=box];"]
     budget = cross_host_budget(graph) if graph.hosts else {}
     nodes, edges = _nodes_and_edges(graph, collapsed)
-    for host, processes in _groups(graph):
-        pad = "  " if host is None else "    "
-        if host is not None:
-            lines += [f'  subgraph "cluster_host_{host}" {{', f'    label="host {host}";']
-        for process in processes:
-            lines.append(f'{pad}subgraph "cluster_{process}" {{')
-            lines.append(f'{pad}  label="process {process}";')
-            here = [n for n in nodes if n.process == process]
-            for part in dict.fromkeys(n.part for n in here):
-                inner = pad + ("  " if part is None else "    ")
-                if part is not None:
-                    path = graph.parts[part].path.name
-                    lines.append(f'{pad}  subgraph "cluster_part_{part}_{process}" {{')
-                    lines.append(f'{pad}    label="part {part} ({path})"; style=dashed;')
-                for node in (n for n in here if n.part == part):
-                    name, kind = node.label.split("|")
-                    shape = ", shape=box3d" if node.id in graph.parts else ""
-                    lines.append(f'{inner}"{node.id}" [label="{name}\\n{kind}"{shape}];')
-                if part is not None:
-                    lines.append(f"{pad}  }}")
-            lines.append(f"{pad}}}")
-        if host is not None:
-            lines.append("  }")
+
+    def opening(id_: str, label: str, pad: str) -> list[str]:
+        style = " style=dashed;" if id_.startswith("part_") else ""
+        return [f'{pad}subgraph "cluster_{id_}" {{', f'{pad}  label="{label}";{style}']
+
+    def drawn(node: _Node, pad: str) -> str:
+        name, kind = node.label.split("|")
+        shape = ", shape=box3d" if node.id in graph.parts else ""
+        return f'{pad}"{node.id}" [label="{name}\\n{kind}"{shape}];'
+
+    lines = [f'digraph "{graph.name}" {{', "  rankdir=LR;", "  node [shape=box];"]
+    lines += _clusters(graph, nodes, opening, lambda pad: f"{pad}}}", drawn)
     for edge, src, dst, ports in edges:
         style = ", style=dashed" if edge.breaks_cycles else ""
         style += ", penwidth=3, color=red" if edge.label in budget else ""
