@@ -14,6 +14,8 @@ import dataclasses
 import importlib
 from typing import Any
 
+from ultrafine.runtime.loading.context import LoadContext
+
 AUTO = "auto"
 
 
@@ -26,7 +28,7 @@ class Derived:
     warnings: list[str] = dataclasses.field(default_factory=list)
 
 
-def derive_vars(ld, doc, values: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
+def derive_vars(ld: LoadContext, doc, values: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
     """Fill the ``auto`` vars of ``values`` in place from the graph's rule; returns the
     values it set and the rule's warnings (``path:line: message``)."""
     autos = [n for n, v in values.items() if v == AUTO and n not in ld.bad_vars]
@@ -61,7 +63,7 @@ def derive_vars(ld, doc, values: dict[str, Any]) -> tuple[dict[str, Any], list[s
     return set_here, [f"{ld.path}:{line}: {w}" for w in out.warnings]
 
 
-def _rule(ld, spec: Any, line: int):
+def _rule(ld: LoadContext, spec: Any, line: int):
     if not isinstance(spec, str) or ":" not in spec:
         ld.error(line, f"derive: must be package.module:function, got {spec!r}")
         return None

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ultrafine.runtime.graph import BlockSpec, EdgeSpec
+from ultrafine.runtime.loading.context import LoadContext
 from ultrafine.runtime.loading.problems import suggest
 from ultrafine.runtime.loading.vars import substitute
 from ultrafine.runtime.loading.yamlsrc import LineDict
@@ -14,7 +15,7 @@ EDGE_KEYS = ("from", "to", "policy", "capacity", "max_age_ms", "delay_ms", "hold
 
 # ---- connections ------------------------------------------------------------------
 def load_edges(
-    ld, node: Any, blocks: dict[str, BlockSpec], values: dict[str, Any] | None = None
+    ld: LoadContext, node: Any, blocks: dict[str, BlockSpec], values: dict[str, Any] | None = None
 ) -> list[EdgeSpec]:
     """The connections; policy values may be ``${var}`` references (resolved from ``values``)."""
     edges: list[EdgeSpec] = []
@@ -54,7 +55,7 @@ def load_edges(
     return edges
 
 
-def output_type(ld, block: BlockSpec, port: str) -> type | None:
+def output_type(ld: LoadContext, block: BlockSpec, port: str) -> type | None:
     """The message type of an output; a block whose output type depends on its parameters
     (a recording's replay) says so with a classmethod ``output_type(params, port)``."""
     hook = getattr(block.cls, "output_type", None)
@@ -68,7 +69,7 @@ def output_type(ld, block: BlockSpec, port: str) -> type | None:
 
 
 def resolve_ports(
-    ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int
+    ld: LoadContext, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int
 ) -> list[tuple[str, str]]:
     """``block.port``, or a part's ``part.port`` (an input may stand for several inner
     inputs), as graph (block, port) pairs; [] with the problem reported."""
@@ -89,7 +90,7 @@ def resolve_ports(
     return [] if found is None else [found]
 
 
-def resolve_port(ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int):
+def resolve_port(ld: LoadContext, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: int):
     if not isinstance(ref, str) or ref.count(".") != 1:
         ld.error(line, f"expected block.port, got {ref!r}")
         return None
@@ -113,7 +114,7 @@ def resolve_port(ld, ref: Any, blocks: dict[str, BlockSpec], kind: str, line: in
 
 
 def resolve_outputs(
-    ld, refs: list[Any], blocks: dict[str, BlockSpec], line: int
+    ld: LoadContext, refs: list[Any], blocks: dict[str, BlockSpec], line: int
 ) -> list[tuple[str, str]]:
     """Output ports named ``block.port`` (``all``: every output of every block), each once,
     in the order given; bad names are reported at ``line``."""
@@ -126,7 +127,7 @@ def resolve_outputs(
     return list(dict.fromkeys(out))
 
 
-def edge_policy(ld, item: LineDict, values: dict[str, Any]) -> dict[str, Any] | None:
+def edge_policy(ld: LoadContext, item: LineDict, values: dict[str, Any]) -> dict[str, Any] | None:
     out: dict[str, Any] = {}
     ok = True
     item = _substituted(ld, item, values)
@@ -171,7 +172,7 @@ def edge_policy(ld, item: LineDict, values: dict[str, Any]) -> dict[str, Any] | 
     return out if ok else None
 
 
-def _substituted(ld, item: LineDict, values: dict[str, Any]) -> LineDict:
+def _substituted(ld: LoadContext, item: LineDict, values: dict[str, Any]) -> LineDict:
     """The edge's settings with ``${var}`` references replaced, lines kept."""
     out = LineDict()
     for key, value in item.items():

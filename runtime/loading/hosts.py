@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from ultrafine.runtime.graph import BlockSpec, HostSpec
+from ultrafine.runtime.loading.context import LoadContext
 from ultrafine.runtime.loading.problems import suggest
 from ultrafine.runtime.loading.vars import substitute
 
@@ -31,7 +32,9 @@ HOST_KEYS = (
 MODES = ("peer", "client")
 
 
-def load_hosts(ld, doc: Any, blocks: dict[str, BlockSpec], values: dict) -> dict[str, HostSpec]:
+def load_hosts(
+    ld: LoadContext, doc: Any, blocks: dict[str, BlockSpec], values: dict
+) -> dict[str, HostSpec]:
     """Validate ``hosts:`` and every block's ``host:``; return the hosts by name."""
     node = doc.get("hosts")
     hosts: dict[str, HostSpec] = {}
@@ -59,7 +62,7 @@ def load_hosts(ld, doc: Any, blocks: dict[str, BlockSpec], values: dict) -> dict
     return hosts
 
 
-def _host(ld, name: str, spec: dict, raw: Any, line: int) -> HostSpec:
+def _host(ld: LoadContext, name: str, spec: dict, raw: Any, line: int) -> HostSpec:
     host = HostSpec(name, line=line)
     where = raw.line if hasattr(raw, "line") else (lambda _k: line)
     mode = spec.get("mode", "peer")
@@ -98,7 +101,7 @@ def _host(ld, name: str, spec: dict, raw: Any, line: int) -> HostSpec:
     return host
 
 
-def _zenoh_config(ld, name: str, value: Any, line: int) -> str | None:
+def _zenoh_config(ld: LoadContext, name: str, value: Any, line: int) -> str | None:
     """The absolute path of a host's zenoh json5 file (relative to the graph file)."""
     if value is None:
         return None
@@ -118,7 +121,9 @@ def _is_endpoint(value: Any) -> bool:
     return isinstance(value, str) and "/" in value and ":" in value.split("/", 1)[1]
 
 
-def _check_blocks(ld, hosts: dict[str, HostSpec], blocks: dict[str, BlockSpec]) -> None:
+def _check_blocks(
+    ld: LoadContext, hosts: dict[str, HostSpec], blocks: dict[str, BlockSpec]
+) -> None:
     first_host: dict[str, tuple[str, str]] = {}  # process -> (host, first block)
     for block in blocks.values():
         if block.host is None:

@@ -131,7 +131,7 @@ def _open(ld: LoadContext, item: LineDict, name: str, line: int):
     return sub, doc
 
 
-def _params(ld, item, name, doc, values, param_overrides) -> dict[str, Any]:
+def _params(ld: LoadContext, item, name, doc, values, param_overrides) -> dict[str, Any]:
     """The include's params (the including graph's vars substituted) and its ``--set
     name.param`` overrides, each a var of the part."""
     raw = item.get("params") or LineDict()
@@ -188,7 +188,7 @@ def _broken_ports(ld: LoadContext, doc: LineDict) -> set[str]:
     return out
 
 
-def _placed(ld, item, local: str, name: str, spec: BlockSpec, line: int) -> BlockSpec:
+def _placed(ld: LoadContext, item, local: str, name: str, spec: BlockSpec, line: int) -> BlockSpec:
     """The part's block as a graph block: its graph name; the include's host, and its
     process for the blocks that name none of their own (else the host's own process)."""
     host, process = item.get("host"), item.get("process")

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from ultrafine.runtime.loading.context import LoadContext
 from ultrafine.runtime.loading.edges import resolve_outputs
 
 RECORD_KEYS = ("path", "ports", "flush_s", "foxglove")
@@ -41,7 +42,7 @@ class RecordSpec:
         }
 
 
-def load_record(ld: Any, doc: Any, blocks: dict, extra: list[str]) -> RecordSpec | None:
+def load_record(ld: LoadContext, doc: Any, blocks: dict, extra: list[str]) -> RecordSpec | None:
     """Parse ``record:`` plus the ``--record`` ports; report problems through ``ld.error``."""
     node = doc.get("record")
     if node is None and not extra:

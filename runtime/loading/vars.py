@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
+from ultrafine.runtime.loading.context import LoadContext
 from ultrafine.runtime.loading.derive import AUTO
 from ultrafine.runtime.loading.problems import suggest
 from ultrafine.runtime.loading.yamlsrc import LineDict
@@ -15,7 +16,7 @@ _REF = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
 
 # vars -------------------------------------------------------------------------
-def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
+def load_vars(ld: LoadContext, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
     values: dict[str, Any] = {}
     if node is None:
         node = LineDict()
@@ -60,7 +61,7 @@ def load_vars(ld, node: Any, overrides: dict[str, Any]) -> dict[str, Any]:
     return values
 
 
-def need_var(ld, name: str, feeds: str = "") -> None:
+def need_var(ld: LoadContext, name: str, feeds: str = "") -> None:
     """Report a var that must be given and is not (once per var), with how to give it."""
     if name in ld.bad_vars:
         return
@@ -79,7 +80,7 @@ def var_of(raw: Any) -> str | None:
     return whole.group(1) if whole else None
 
 
-def _check_spec(ld, name: str, spec: dict, line: int) -> None:
+def _check_spec(ld: LoadContext, name: str, spec: dict, line: int) -> None:
     """Bounds are numbers and choices a list; a bad one is reported and dropped (found
     by tests/runtime/loading/test_loader_fuzz.py: a string bound crashed the comparison)."""
     for bound in ("min", "max"):
@@ -92,7 +93,7 @@ def _check_spec(ld, name: str, spec: dict, line: int) -> None:
         spec.pop("choices")
 
 
-def coerce_var(ld, name: str, default: Any, value: Any, line: int) -> Any:
+def coerce_var(ld: LoadContext, name: str, default: Any, value: Any, line: int) -> Any:
     if default is None or default == AUTO or isinstance(value, type(default)):
         return value  # an auto var takes the type its rule derives (graph_derive.py)
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
@@ -105,7 +106,7 @@ def coerce_var(ld, name: str, default: Any, value: Any, line: int) -> Any:
     return default
 
 
-def substitute(ld, value: Any, values: dict[str, Any], line: int) -> Any:
+def substitute(ld: LoadContext, value: Any, values: dict[str, Any], line: int) -> Any:
     """Replace ${name} references; a whole-string reference keeps the var's type."""
     if isinstance(value, str):
         whole = _REF.fullmatch(value)
@@ -122,7 +123,7 @@ def substitute(ld, value: Any, values: dict[str, Any], line: int) -> Any:
     return value
 
 
-def lookup(ld, name: str, values: dict[str, Any], line: int) -> Any:
+def lookup(ld: LoadContext, name: str, values: dict[str, Any], line: int) -> Any:
     if name not in values:
         ld.error(line, f"unknown var ${{{name}}}{suggest(name, values)}")
         return None
