@@ -1,5 +1,5 @@
 """The ``ultrafine`` command line: run, check, blocks, messages, graph, bench, calibrate,
-reproduce, view, inspect.
+reproduce, sweep, view, inspect.
 
 Exit status: 0 success, 1 a run that failed (a block raised, a process died), 2 bad input
 (graph validation errors, bad arguments).
@@ -159,6 +159,12 @@ def cmd_tool(args: argparse.Namespace) -> int:
     return module.main(args.rest)
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from ultrafine.tools.sweep import main as sweep_main
+
+    return sweep_main(args.rest)
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from ultrafine.tools.reproduce import main as reproduce_main
 
@@ -295,6 +301,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("rest", nargs=argparse.REMAINDER, help="reproduce's own options (--help)")
     p.set_defaults(fn=cmd_reproduce)
 
+    p = sub.add_parser(
+        "sweep", help="a design study: a graph over a grid of vars and seeds", add_help=False
+    )
+    p.add_argument("rest", nargs=argparse.REMAINDER, help="sweep's own options (--help)")
+    p.set_defaults(fn=cmd_sweep)
+
     p = sub.add_parser("view", help="the monitor's page for an MCAP recording (docs/monitor.md)")
     p.add_argument("recording", help=".mcap recording of the monitored ports")
     p.add_argument("--address", default="127.0.0.1", help="address to serve on (127.0.0.1)")
@@ -316,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
-    if getattr(args, "fn", None) in (cmd_reproduce, cmd_messages):  # their options are theirs
+    if getattr(args, "fn", None) in (cmd_reproduce, cmd_messages, cmd_sweep):  # their own options
         args.rest = extra + args.rest
     elif extra:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")

@@ -33,8 +33,8 @@ from ultrafine.tools.reproduce_cache import Cache, code_version, default_cache_d
 from ultrafine.tools.reproduce_cells import Cells
 from ultrafine.tools.reproduce_matrix import experiments, make_tasks
 from ultrafine.tools.reproduce_report import render
-from ultrafine.tools.reproduce_runs import run_all
 from ultrafine.tools.reproduce_task import ROWS
+from ultrafine.tools.sweep_runner import run_all
 
 DEFAULT_TIMEOUT_S = 3600.0  # per run: the realistic exposure is the longest (~15 min here)
 

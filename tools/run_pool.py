@@ -163,7 +163,7 @@ def _summary(res: dict[str, Any], done: int, total: int) -> str:
 
 
 def failed_result(task: dict[str, Any], no_rows: str, problem: str) -> dict[str, Any]:
-    out = {k: task[k] for k in ("mode", "trajectory", "noise", "seed", "duration_s")}
+    out = {k: task[k] for k in ("mode", "trajectory", "noise", "seed", "duration_s") if k in task}
     if "task_id" in task:  # lets a caller match results that finish out of order
         out["task_id"] = task["task_id"]
     out.update(status="failed", problems=[problem], metrics={}, wall_s=0.0)
@@ -171,10 +171,17 @@ def failed_result(task: dict[str, Any], no_rows: str, problem: str) -> dict[str,
     return out
 
 
-def _child(run, task: dict[str, Any], sender, memory_limit: int | None = None) -> None:
-    if memory_limit:
+def cap_memory(limit_gb: float | None) -> None:
+    """Cap this process's address space (a runaway run fails with MemoryError inside)."""
+    if limit_gb:
         import resource
 
-        resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
+        limit = int(limit_gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+
+def _child(run, task: dict[str, Any], sender, memory_limit: int | None = None) -> None:
+    if memory_limit:
+        cap_memory(memory_limit / 2**30)
     sender.send(run(task))
     sender.close()

@@ -14,7 +14,7 @@ from ultrafine.tools.reproduce_cache import Cache, code_version, task_key
 from ultrafine.tools.reproduce_cells import Cells
 from ultrafine.tools.reproduce_matrix import Experiment, experiments, make_tasks
 from ultrafine.tools.reproduce_progress import Progress
-from ultrafine.tools.reproduce_runs import run_all
+from ultrafine.tools.sweep_runner import run_all
 
 
 @pytest.mark.parametrize("quick", [True, False])
