@@ -52,6 +52,7 @@ def parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--publish", type=Path, default=None, help="also write the report here")
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, help="seconds per run")
     p.add_argument("--list", action="store_true", help="list the experiments and exit")
+    p.add_argument("--cluster", help="run the graphs on this Dask scheduler (tcp://HOST:PORT)")
     args = p.parse_args(argv)
     if args.jobs < 1 or (args.seeds is not None and args.seeds < 1) or args.timeout <= 0:
         p.error("--jobs and --seeds must be at least 1 and --timeout positive")
@@ -107,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         machine=f"{host['hostname']} {host['cpu']}",
         timeout_s=args.timeout,
         fresh=frozenset(fresh),
+        cluster=args.cluster,
     )
     cells = Cells(results)
     meta = {

@@ -49,6 +49,10 @@ class Progress:
         self.learnt: dict[str, list[float]] = {}  # experiment -> wall per graph second
         self.t0 = time.perf_counter()
 
+    def set_jobs(self, jobs: int) -> None:
+        """How many runs go at a time (a cluster's worker threads, once it is reached)."""
+        self.jobs = max(1, jobs)
+
     def expected_s(self, task: dict[str, Any]) -> float:
         """The task's expected wall time in seconds."""
         seen = self.learnt.get(task["experiment"])

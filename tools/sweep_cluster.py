@@ -83,9 +83,10 @@ def run_on_cluster(
     address: str,
     timeout_s: float | None,
     on_result: Callable[[dict[str, Any]], None],
+    on_workers: Callable[[int], None] | None = None,
 ) -> None:
     """Run ``tasks`` on the Dask scheduler at ``address``; ``on_result`` gets each result
-    as it comes back (in the order they finish)."""
+    as it comes back (in the order they finish), ``on_workers`` the cluster's threads."""
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -98,6 +99,8 @@ def run_on_cluster(
         why = f"ultrafine: cannot reach the Dask scheduler at {address}: {exc}"
         raise SystemExit(why) from None
     with client:
+        if on_workers is not None:
+            on_workers(max(1, sum(client.nthreads().values())))
         by_future = {}
         for task in tasks:
             future = client.submit(run_shipped, shipped(task), timeout_s, pure=False,

@@ -89,6 +89,11 @@ def figure(out: Path, grid: dict[str, list[Any]], table: list[dict[str, Any]],
             ax.errorbar(xs, ys, yerr=errs, marker="o", capsize=3, label=label)
         if numeric and min(xs) > 0 and max(xs) / min(xs) >= 10:
             ax.set_xscale("log")  # noise levels, rates: decades apart
+            ax.minorticks_off()
+            ax.set_xticks(xs, [f"{v:g}" for v in xs])
+        means = [c["stats"][metric][0] for c in table if metric in c["stats"]]
+        if means and min(means) > 0 and max(means) / min(means) >= 50:
+            ax.set_yscale("log")  # an error that grows by decades
         ax.set_xlabel(var)
         ax.set_ylabel(metric)
         if not numeric:

@@ -71,18 +71,21 @@ def run_all(
     def by_id(res: dict[str, Any]) -> None:  # results come in the order they finish
         store(int(res["task_id"]), res)
 
-    if cluster:
+    here = todo
+    if cluster:  # the graphs there; a benchmark times this machine, so it runs here
         from ultrafine.tools.sweep_cluster import run_on_cluster
 
-        run_on_cluster([tasks[i] for i in todo], cluster, timeout_s, by_id)
-    else:
+        here = [i for i in todo if tasks[i]["kind"] != "graph"]
+        there = [tasks[i] for i in todo if tasks[i]["kind"] == "graph"]
+        run_on_cluster(there, cluster, timeout_s, by_id, progress.set_jobs)
+    if here:
 
         def on_done(res: dict[str, Any], done: int, total: int) -> str:
             by_id(res)
             return ""
 
         run_pool.run_tasks(
-            [tasks[i] for i in todo],
+            [tasks[i] for i in here],
             jobs,
             log=lambda line: None,
             timeout_s=timeout_s,

@@ -45,9 +45,8 @@ class DaskCluster:
 
     def _start(self, name: str, cmd: list[str]) -> subprocess.Popen:
         log = open(self.logs / f"{name}.log", "w")  # noqa: SIM115 - closed with the process
-        env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
         proc = subprocess.Popen(self.prefix + cmd, stdout=log, stderr=subprocess.STDOUT,
-                                env=env, start_new_session=True)  # fmt: skip
+                                start_new_session=True)  # fmt: skip
         self.procs.append(proc)
         return proc
 
