@@ -179,8 +179,18 @@ def _check_inputs(ld: LoadContext, blocks: dict[str, BlockSpec], edges: list[Edg
             if spec.required and (block.name, port) not in wired:
                 ld.error(
                     ld.line_of(block),
-                    f"required input {block.name}.{port} ({spec.type.__name__}) is not connected",
+                    f"required input {block.name}.{port} ({spec.type.__name__}) is not connected"
+                    + _part_port(ld, block.name, port),
                 )
+
+
+def _part_port(ld: LoadContext, block: str, port: str) -> str:
+    """`` (the input 'p' of part 'x')`` when a part offers this inner input as its own."""
+    for name, part in ld.parts.items():
+        for offered, refs in part.inputs.items():
+            if (block, port) in refs:
+                return f" (part {name!r} offers it as its input {name}.{offered})"
+    return ""
 
 
 def _load_processes(ld: LoadContext, doc: LineDict, blocks: dict[str, BlockSpec]) -> dict:

@@ -93,7 +93,7 @@ def load_part(
     ld.parts[name] = spec
     ld.broken |= {rename.get(b, prefix + b) for b in sub_ld.broken}
     ld.wired_inputs |= {(rename[b], p) for b, p in sub_ld.wired_inputs if b in rename}
-    return {rename[b]: _placed(ld, item, b, rename[b], s, line) for b, s in blocks.items()}
+    return {rename[b]: _placed(ld, item, rename[b], s, line) for b, s in blocks.items()}
 
 
 def _open(ld: LoadContext, item: LineDict, name: str, line: int):
@@ -169,10 +169,8 @@ def _ports(ld: LoadContext, doc: LineDict, key: str, blocks: dict) -> dict[str, 
             ld.error(node.line(port), f"output {port!r} must be one block.port, got {refs!r}")
             continue
         found = [r for ref in many for r in resolve_ports(ld, ref, blocks, kind, node.line(port))]
-        if found:
+        if found:  # an input is wired only by a connection to it in the including graph
             out[port] = found
-            if kind == "INPUTS":
-                ld.wired_inputs |= set(found)  # wired from outside, through the part
     return out
 
 
@@ -188,7 +186,7 @@ def _broken_ports(ld: LoadContext, doc: LineDict) -> set[str]:
     return out
 
 
-def _placed(ld: LoadContext, item, local: str, name: str, spec: BlockSpec, line: int) -> BlockSpec:
+def _placed(ld: LoadContext, item, name: str, spec: BlockSpec, line: int) -> BlockSpec:
     """The part's block as a graph block: its graph name; the include's host, and its
     process for the blocks that name none of their own (else the host's own process)."""
     host, process = item.get("host"), item.get("process")

@@ -130,6 +130,14 @@ def test_a_part_param_or_port_it_does_not_have_is_named(folder):
     assert "part 'left' (scale.yaml) has no input 'input' (did you mean 'inp'?)" in text
 
 
+def test_a_parts_input_left_unwired_is_named_as_the_parts(folder):
+    (folder / "loose.yaml").write_text(TWICE.replace("to: [left.inp, right.inp]", "to: right.inp"))
+    with pytest.raises(GraphError) as caught:
+        load_graph(folder / "loose.yaml")
+    assert "required input left_first.inp (Scalar) is not connected (part 'left' offers it " \
+        "as its input left.inp)" in str(caught.value)
+
+
 def test_a_missing_or_self_including_part_is_one_clear_error(folder):
     (folder / "gone.yaml").write_text(TWICE.replace("parts/scale.yaml, prefix: left_",
                                                     "parts/nope.yaml, prefix: left_"))  # fmt: skip
