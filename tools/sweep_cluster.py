@@ -95,8 +95,10 @@ def run_on_cluster(
         ) from None
     try:
         client = Client(address, timeout=CONNECT_TIMEOUT_S)
-    except OSError as exc:
-        why = f"ultrafine: cannot reach the Dask scheduler at {address}: {exc}"
+    except (OSError, TypeError, ValueError) as exc:  # TypeError: tls:// without a TLS setup
+        hint = " (a tls:// address needs Dask's TLS configuration: docs/sweep.md)" if (
+            address.startswith("tls://") and isinstance(exc, TypeError)) else ""
+        why = f"ultrafine: cannot reach the Dask scheduler at {address}: {exc}{hint}"
         raise SystemExit(why) from None
     with client:
         if on_workers is not None:

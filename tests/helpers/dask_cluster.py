@@ -26,17 +26,23 @@ class DaskCluster:
     them in a namespace (``ip netns exec NS``)."""
 
     def __init__(self, logs: Path, workers: int = 2, host: str = "127.0.0.1",
-                 prefix: list[str] | None = None) -> None:  # fmt: skip
+                 prefix: list[str] | None = None, tls: dict[str, list[str]] | None = None,
+                 ) -> None:  # fmt: skip
+        """``tls``: the ``--tls-*`` flags of the scheduler and of the workers, by role."""
         self.prefix, self.logs = list(prefix or []), logs
-        self.address = f"tcp://{host}:{free_port()}"
+        tls = tls or {}
+        self.address = f"{'tls' if tls else 'tcp'}://{host}:{free_port()}"
         self.procs: list[subprocess.Popen] = []
         port = self.address.rsplit(":", 1)[1]
         dask = str(BIN / "dask")
         self.scheduler = self._start(
-            "scheduler", [dask, "scheduler", "--host", host, "--port", port, "--no-dashboard"]
-        )
+            "scheduler",
+            [dask, "scheduler", "--host", host, "--port", port, "--no-dashboard",
+             *tls.get("scheduler", [])],
+        )  # fmt: skip
         self._wait_for("scheduler", r"Scheduler at:")
-        worker = [dask, "worker", self.address, "--nthreads", "1", "--no-nanny", "--no-dashboard"]
+        worker = [dask, "worker", self.address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                  *tls.get("worker", [])]  # fmt: skip
         self.workers = [
             self._start(f"worker{i}", [*worker, "--name", f"w{i}"]) for i in range(workers)
         ]

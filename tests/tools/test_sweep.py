@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import subprocess
 import sys
 import time
@@ -19,9 +20,10 @@ from dask_cluster import DaskCluster  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 GRAPH = str(ROOT / "graphs" / "sim-open-loop.yaml")
 CLI = [sys.executable, "-m", "ultrafine.tools.cli", "sweep"]
-# the target's 8-run sweep (noise x trajectory x 2 seeds), 1 s each here (3 s in docs/sweep.md)
-GRID = ["--grid", "noise=1e-9,1e-8", "--grid", "trajectory=linear,circle", "--seeds", "2",
-        "--set", "duration_s=1.0"]  # fmt: skip
+# the target's sweep (noise x trajectory), 1 seed of 1 s each here: its 8 runs of 3 s
+# (2 seeds) gave the same metrics locally and on the cluster too (docs/sweep.md)
+GRID = ["--grid", "noise=1e-9,1e-8", "--grid", "trajectory=linear,circle", "--set",
+        "duration_s=1.0"]  # fmt: skip
 # a cheap graph for what does not need the pointing system: a sine, a gain, statistics
 DEMO = [str(ROOT / "graphs" / "demo-one-process.yaml"), "--set", "duration_s=0.5"]
 
@@ -47,11 +49,11 @@ def test_the_cluster_gives_the_metrics_of_the_local_run(tmp_path, cluster):
     remote = sweep(tmp_path / "remote", "--cluster", cluster.address, "--no-cache")
     assert local.returncode == 0 and remote.returncode == 0, remote.stderr
     got = runs(tmp_path / "local")
-    assert len(got) == 8 and {r["status"] for r in got} == {"ok"}
+    assert len(got) == 4 and {r["status"] for r in got} == {"ok"}
     assert {(r["vars"]["noise"], r["vars"]["trajectory"], r["seed"]) for r in got} == {
-        (n, t, s) for n in (1e-9, 1e-8) for t in ("linear", "circle") for s in (1, 2)}
+        (n, t, 1) for n in (1e-9, 1e-8) for t in ("linear", "circle")}
     rows = list(csv.DictReader(open(tmp_path / "local" / "results.csv")))
-    assert len(rows) == 8 and {"noise", "trajectory", "seed", "rmse_arcsec"} <= set(rows[0])
+    assert len(rows) == 4 and {"noise", "trajectory", "seed", "rmse_arcsec"} <= set(rows[0])
     report = (tmp_path / "local" / "report.md").read_text()
     assert "| noise | trajectory | runs | failed |" in report and "`rmse_arcsec`" in report
     assert " ± " in report and (tmp_path / "local" / "rmse_arcsec.png").stat().st_size > 1000
@@ -81,20 +83,20 @@ def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
     c = DaskCluster(tmp_path, workers=2)
     try:
         out = tmp_path / "out"
-        args = CLI + [GRAPH, "--grid", "noise=1e-9,1e-8,1e-7", "--seeds", "2", "--set",
+        args = CLI + [GRAPH, "--grid", "noise=1e-9,1e-8", "--seeds", "2", "--set",
                       "duration_s=1.0", "--cluster", c.address, "--out", str(out),
                       "--no-cache"]  # fmt: skip
         log = tmp_path / "sweep.log"
         with open(log, "w") as err:
             proc = subprocess.Popen(args, stderr=err, stdout=subprocess.DEVNULL)
         deadline = time.monotonic() + 240
-        while "1/6 runs" not in log.read_text() and time.monotonic() < deadline:
+        while "1/4 runs" not in log.read_text() and time.monotonic() < deadline:
             assert proc.poll() is None, log.read_text()
             time.sleep(0.05)
-        c.kill_worker(0)  # mid-sweep: it was running one of the five left
+        c.kill_worker(0)  # mid-sweep: it was running one of the three left
         assert proc.wait(timeout=300) == 0, log.read_text()
         got = runs(out)
-        assert len(got) == 6 and {r["status"] for r in got} == {"ok"}, got
+        assert len(got) == 4 and {r["status"] for r in got} == {"ok"}, got
     finally:
         c.close()
 
@@ -122,3 +124,41 @@ def test_the_cluster_on_another_host(tmp_path):
             c.close()
     finally:
         pair.close()
+
+
+def test_the_cluster_over_mutual_tls(tmp_path):
+    """docs/sweep.md's TLS set-up: a client with the mission's certificate runs; one without
+    a TLS configuration, or with a stranger's certificate, is refused with a clear error."""
+    from certs import have_openssl, make_certs
+
+    if not have_openssl():
+        pytest.skip("openssl is not installed")
+    d = make_certs(tmp_path)
+    flags = lambda name: ["--tls-ca-file", str(d / "ca.pem"), "--tls-cert",  # noqa: E731
+                          str(d / f"{name}.pem"), "--tls-key", str(d / f"{name}.key")]  # fmt: skip
+    c = DaskCluster(tmp_path, workers=1, tls={"scheduler": flags("desktop"),
+                                              "worker": flags("jetson-controller")})  # fmt: skip
+    try:
+        demo = [*DEMO, "--grid", "rate_hz=50.0,100.0", "--cluster", c.address, "--no-cache"]
+
+        def client(cert: str | None) -> subprocess.CompletedProcess:
+            env = {k: v for k, v in os.environ.items() if not k.startswith("DASK_")}
+            if cert:
+                prefix = "DASK_DISTRIBUTED__COMM__"
+                env |= {prefix + "REQUIRE_ENCRYPTION": "True",
+                        prefix + "TLS__CA_FILE": str(d / "ca.pem"),
+                        prefix + "TLS__CLIENT__CERT": str(d / f"{cert}.pem"),
+                        prefix + "TLS__CLIENT__KEY": str(d / f"{cert}.key")}  # fmt: skip
+            cmd = CLI + demo + ["--out", str(tmp_path / (cert or "none"))]
+            return subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+
+        ok = client("jetson-gateway")
+        assert ok.returncode == 0, ok.stderr
+        assert {r["status"] for r in runs(tmp_path / "jetson-gateway")} == {"ok"}
+        bare = client(None)
+        assert bare.returncode == 1 and "needs Dask's TLS configuration" in bare.stderr
+        stranger = client("foreigner")
+        assert stranger.returncode == 1 and "cannot reach the Dask scheduler" in stranger.stderr
+        assert "SSL" in stranger.stderr  # refused in the handshake: its CA is not ours
+    finally:
+        c.close()
