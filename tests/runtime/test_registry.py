@@ -63,12 +63,13 @@ import sys
 sys.modules["numba"] = None  # import numba now fails as if it were not installed
 from ultrafine.runtime.loading.loader import load_graph
 from ultrafine.runtime.registry import resolve
-graph = load_graph("graphs/sim-closed-loop.yaml")
-assert "camera" in graph.blocks
-try:
-    resolve("EventStarTracker")
-except LookupError as exc:
-    print(exc)
+graph = load_graph("graphs/demo-two-process.yaml")  # no compiled block in it
+assert "gain" in graph.blocks
+for name in ("EventStarTracker", "EventCameraSim"):
+    try:
+        resolve(name)
+    except LookupError as exc:
+        print(exc)
 """
 
 
@@ -78,7 +79,8 @@ def test_graphs_load_without_an_optional_package():
     assert "'EventStarTracker': its module ultrafine.blocks.perception.event_star_tracker" in (
         done.stdout
     )
-    assert "needs 'numba', which is not installed" in done.stdout
+    assert "'EventCameraSim': its module ultrafine.blocks.sim.event_camera" in done.stdout
+    assert done.stdout.count("needs 'numba', which is not installed") == 2
 
 
 def test_unknown_type_is_still_an_error():
