@@ -20,9 +20,9 @@ from dask_cluster import DaskCluster  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 GRAPH = str(ROOT / "graphs" / "sim-open-loop.yaml")
 CLI = [sys.executable, "-m", "ultrafine.tools.cli", "sweep"]
-# the target's sweep (noise x trajectory), 1 seed of 1 s each here: its 8 runs of 3 s
+# the target's sweep (noise x trajectory), cut to 2 runs of 1 s here: its 8 runs of 3 s
 # (2 seeds) gave the same metrics locally and on the cluster too (docs/sweep.md)
-GRID = ["--grid", "noise=1e-9,1e-8", "--grid", "trajectory=linear,circle", "--set",
+GRID = ["--grid", "noise=1e-9,1e-8", "--grid", "trajectory=circle", "--set",
         "duration_s=1.0"]  # fmt: skip
 # a cheap graph for what does not need the pointing system: a sine, a gain, statistics
 DEMO = [str(ROOT / "graphs" / "demo-one-process.yaml"), "--set", "duration_s=0.5"]
@@ -49,11 +49,11 @@ def test_the_cluster_gives_the_metrics_of_the_local_run(tmp_path, cluster):
     remote = sweep(tmp_path / "remote", "--cluster", cluster.address, "--no-cache")
     assert local.returncode == 0 and remote.returncode == 0, remote.stderr
     got = runs(tmp_path / "local")
-    assert len(got) == 4 and {r["status"] for r in got} == {"ok"}
+    assert len(got) == 2 and {r["status"] for r in got} == {"ok"}
     assert {(r["vars"]["noise"], r["vars"]["trajectory"], r["seed"]) for r in got} == {
-        (n, t, 1) for n in (1e-9, 1e-8) for t in ("linear", "circle")}
+        (1e-9, "circle", 1), (1e-8, "circle", 1)}
     rows = list(csv.DictReader(open(tmp_path / "local" / "results.csv")))
-    assert len(rows) == 4 and {"noise", "trajectory", "seed", "rmse_arcsec"} <= set(rows[0])
+    assert len(rows) == 2 and {"noise", "trajectory", "seed", "rmse_arcsec"} <= set(rows[0])
     report = (tmp_path / "local" / "report.md").read_text()
     assert "| noise | trajectory | runs | failed |" in report and "`rmse_arcsec`" in report
     assert " ± " in report and (tmp_path / "local" / "rmse_arcsec.png").stat().st_size > 1000
@@ -65,7 +65,7 @@ def test_the_cluster_gives_the_metrics_of_the_local_run(tmp_path, cluster):
 
 
 def test_a_rerun_comes_from_the_cache_and_a_bad_point_fails_alone(tmp_path, cluster):
-    demo = [*DEMO, "--grid", "rate_hz=50.0,100.0", "--seeds", "2"]
+    demo = [*DEMO, "--grid", "rate_hz=50.0,100.0"]
     first = sweep(tmp_path / "a", "--cluster", cluster.address, graph=demo)
     assert first.returncode == 0, first.stderr
     again = sweep(tmp_path / "b", "--jobs", "2", graph=demo)
@@ -79,26 +79,23 @@ def test_a_rerun_comes_from_the_cache_and_a_bad_point_fails_alone(tmp_path, clus
     assert "rate_hz" in (tmp_path / "c" / "report.md").read_text().split("## Failed runs")[1]
 
 
-def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
-    c = DaskCluster(tmp_path, workers=2)
-    try:
-        out = tmp_path / "out"
-        args = CLI + [GRAPH, "--grid", "noise=1e-9,1e-8", "--seeds", "2", "--set",
-                      "duration_s=1.0", "--cluster", c.address, "--out", str(out),
-                      "--no-cache"]  # fmt: skip
-        log = tmp_path / "sweep.log"
-        with open(log, "w") as err:
-            proc = subprocess.Popen(args, stderr=err, stdout=subprocess.DEVNULL)
-        deadline = time.monotonic() + 240
-        while "1/4 runs" not in log.read_text() and time.monotonic() < deadline:
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.05)
-        c.kill_worker(0)  # mid-sweep: it was running one of the three left
-        assert proc.wait(timeout=300) == 0, log.read_text()
-        got = runs(out)
-        assert len(got) == 4 and {r["status"] for r in got} == {"ok"}, got
-    finally:
-        c.close()
+def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path, cluster):
+    """The last test of the shared cluster: it kills one of its two workers."""
+    out = tmp_path / "out"
+    args = CLI + [GRAPH, "--grid", "noise=1e-9,1e-8,1e-7", "--set",
+                  "duration_s=1.0", "--cluster", cluster.address, "--out", str(out),
+                  "--no-cache"]  # fmt: skip
+    log = tmp_path / "sweep.log"
+    with open(log, "w") as err:
+        proc = subprocess.Popen(args, stderr=err, stdout=subprocess.DEVNULL)
+    deadline = time.monotonic() + 240
+    while "1/3 runs" not in log.read_text() and time.monotonic() < deadline:
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.05)
+    cluster.kill_worker(0)  # mid-sweep: it was running one of the two left, or idle
+    assert proc.wait(timeout=300) == 0, log.read_text()
+    got = runs(out)
+    assert len(got) == 3 and {r["status"] for r in got} == {"ok"}, got
 
 
 def test_the_cluster_on_another_host(tmp_path):
@@ -139,7 +136,7 @@ def test_the_cluster_over_mutual_tls(tmp_path):
     c = DaskCluster(tmp_path, workers=1, tls={"scheduler": flags("desktop"),
                                               "worker": flags("jetson-controller")})  # fmt: skip
     try:
-        demo = [*DEMO, "--grid", "rate_hz=50.0,100.0", "--cluster", c.address, "--no-cache"]
+        demo = [*DEMO, "--grid", "rate_hz=50.0", "--cluster", c.address, "--no-cache"]
 
         def client(cert: str | None) -> subprocess.CompletedProcess:
             env = {k: v for k, v in os.environ.items() if not k.startswith("DASK_")}

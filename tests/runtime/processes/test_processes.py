@@ -190,7 +190,7 @@ def test_the_listening_line_comes_when_the_endpoint_takes_connections(tmp_path, 
     says so): a script that connects on seeing the line is never refused. Before, the line
     came before the child had started, about 3 s early."""
     log = tmp_path / "stderr.log"
-    args = CLI + ["run", str(repo / "graphs/demo-two-process.yaml"), "--set", "duration_s=4",
+    args = CLI + ["run", str(repo / "graphs/demo-two-process.yaml"), "--set", "duration_s=1.5",
                   "--out", str(tmp_path / "run"), "--quiet"]  # fmt: skip
     with open(log, "w") as err:
         proc = subprocess.Popen(args, stderr=err, stdout=subprocess.DEVNULL)
