@@ -54,8 +54,13 @@ class SetpointGuard:
         return True
 
     def step(self, now_s: float) -> np.ndarray:
-        """The set-point for this cycle."""
-        dt_s = 0.0 if self._step_s is None else min(max(0.0, now_s - self._step_s), self.max_step_s)
+        """The set-point for this cycle. Starting from a hold, the motion counts from the
+        command's arrival, not from the last cycle: the rate limit holds from the command on
+        (a cycle that was late when the command came would otherwise credit time before it)."""
+        since = self._step_s
+        if since is not None and self.holding:
+            since = max(since, self._command_s)
+        dt_s = 0.0 if since is None else min(max(0.0, now_s - since), self.max_step_s)
         self._step_s = now_s
         stale = self.goal_um is None or now_s - self._command_s > self.deadline_s
         if stale:

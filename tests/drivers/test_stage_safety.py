@@ -27,3 +27,13 @@ def test_non_finite_rejected_and_counted():
     for bad in ((math.nan, 0.0), (0.0, math.inf), (-math.inf, 1.0)):
         assert not g.accept(*bad, now_s=0.0)
     assert g.rejected_nonfinite == 3 and g.goal_um is None
+
+
+def test_from_a_hold_the_motion_counts_from_the_command_not_the_last_cycle():
+    g = SetpointGuard(travel_um=10.0, max_speed_um_s=100.0, deadline_ms=50.0, max_step_s=0.02)
+    g.reset(np.zeros(2), 0.0)
+    assert g.holding and list(g.step(0.005)) == [0.0, 0.0]
+    g.accept(5.0, -5.0, 0.012)  # 7 ms after the last cycle
+    assert np.allclose(g.step(0.015), [0.3, -0.3])  # 3 ms at 100 um/s, not the cycle's 10
+    g.accept(5.0, -5.0, 0.018)  # moving now: a fresh command keeps the cycle's time
+    assert np.allclose(g.step(0.020), [0.8, -0.8])
