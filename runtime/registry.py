@@ -42,6 +42,7 @@ def type_name(cls: type[Block]) -> str:
 SKIPPED: dict[str, str] = {}
 
 
+@cache  # one scan of the installed distributions, not one per type looked up
 def _entry_points() -> tuple[dict[str, metadata.EntryPoint], list[metadata.EntryPoint]]:
     """The group's entry points: those naming one class, by type name; those naming a module."""
     by_type: dict[str, metadata.EntryPoint] = {}
@@ -103,25 +104,25 @@ def _module_plugins() -> dict[str, type[Block]]:
     for ep in _entry_points()[1]:
         module = _load(ep)
         for name, cls in ({} if module is None else _blocks_of(module)).items():
-            if name in found and found[name] is not cls:
-                raise TypeError(
-                    f"block type {name!r} is defined by both {found[name].__module__} "
-                    f"and {cls.__module__}"
-                )
-            found[name] = cls
+            _add(found, name, cls)
     return found
+
+
+def _add(found: dict[str, type[Block]], name: str, cls: type[Block]) -> None:
+    """Register ``cls`` as ``name``; two classes under one type name are an error."""
+    if name in found and found[name] is not cls:
+        raise TypeError(
+            f"block type {name!r} is defined by both {found[name].__module__} "
+            f"and {cls.__module__}"
+        )
+    found[name] = cls
 
 
 def builtin_blocks() -> dict[str, type[Block]]:
     """Every registered block class, by type name (this loads every block module)."""
     found = {name: cls for name in _entry_points()[0] if (cls := _by_name(name)) is not None}
     for name, cls in _module_plugins().items():
-        if name in found and found[name] is not cls:
-            raise TypeError(
-                f"block type {name!r} is defined by both {found[name].__module__} "
-                f"and {cls.__module__}"
-            )
-        found[name] = cls
+        _add(found, name, cls)
     return dict(sorted(found.items()))
 
 
@@ -148,9 +149,5 @@ def resolve(name: str) -> type[Block]:
     if not close:
         lowered = {k.lower(): k for k in known}
         close = [lowered[name.lower()]] if name.lower() in lowered else []
-    return _raise_unknown(name, close[0] if close else None)
-
-
-def _raise_unknown(name: str, suggestion: str | None):
     skipped = "".join(f"; {m} was skipped: it {why}" for m, why in sorted(SKIPPED.items()))
-    raise UnknownBlockType(name, suggestion, skipped)
+    raise UnknownBlockType(name, close[0] if close else None, skipped)
