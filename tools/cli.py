@@ -37,7 +37,8 @@ def _version() -> str:
         return "unknown"
 
 
-def _parse_sets(pairs: list[str]) -> dict:
+def parse_sets(pairs: list[str]) -> dict:
+    """``NAME=VALUE`` pairs (``--set``) as {name: value}, values read as YAML scalars."""
     out = {}
     for pair in pairs:
         name, sep, value = pair.partition("=")
@@ -56,7 +57,7 @@ def _load(args: argparse.Namespace):
     try:
         graph = load_graph(
             args.graph,
-            _parse_sets(getattr(args, "set", None) or []),
+            parse_sets(getattr(args, "set", None) or []),
             seed=getattr(args, "seed", None),
             extra_expose=getattr(args, "expose", None) or [],
             extra_record=getattr(args, "record", None) or [],

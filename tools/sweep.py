@@ -23,8 +23,15 @@ from pathlib import Path
 from typing import Any
 
 from ultrafine.runtime.loading.yamlsrc import parse_scalar
+from ultrafine.tools.cli import parse_sets
 
 DEFAULT_OUT = "sweep"
+
+
+def _bad(message: str) -> int:
+    """Say what is wrong with the arguments; the exit status of bad arguments."""
+    print(f"ultrafine sweep: {message}", file=sys.stderr)
+    return 2
 
 
 def parse_grid(specs: list[str]) -> dict[str, list[Any]]:
@@ -34,21 +41,11 @@ def parse_grid(specs: list[str]) -> dict[str, list[Any]]:
         name, sep, values = spec.partition("=")
         name = name.strip()
         if not sep or not name or not values.strip():
-            raise SystemExit(f"ultrafine sweep: --grid expects VAR=V1,V2,..., got {spec!r}")
+            raise SystemExit(_bad(f"--grid expects VAR=V1,V2,..., got {spec!r}"))
         if name in grid:
-            raise SystemExit(f"ultrafine sweep: --grid {name} is given twice")
+            raise SystemExit(_bad(f"--grid {name} is given twice"))
         grid[name] = [parse_scalar(v.strip()) for v in values.split(",")]
     return grid
-
-
-def parse_sets(pairs: list[str]) -> dict[str, Any]:
-    out = {}
-    for pair in pairs:
-        name, sep, value = pair.partition("=")
-        if not sep or not name:
-            raise SystemExit(f"ultrafine sweep: --set expects NAME=VALUE, got {pair!r}")
-        out[name.strip()] = parse_scalar(value)
-    return out
 
 
 def make_tasks(graph: Path, grid: dict[str, list[Any]], sets: dict[str, Any],
@@ -114,11 +111,9 @@ def main(argv: list[str] | None = None) -> int:
 
     graph = Path(args.graph).resolve()
     if not graph.is_file():
-        print(f"ultrafine sweep: {args.graph}: no such graph file", file=sys.stderr)
-        return 2
+        return _bad(f"{args.graph}: no such graph file")
     if args.seeds < 1 or args.jobs < 1:
-        print("ultrafine sweep: --seeds and --jobs must be at least 1", file=sys.stderr)
-        return 2
+        return _bad("--seeds and --jobs must be at least 1")
     grid, sets = parse_grid(args.grid), parse_sets(args.set)
     tasks = make_tasks(graph, grid, sets, args.seeds, args.seed0)
     cache = Cache(None if args.no_cache else Path(args.cache or default_cache_dir()))
