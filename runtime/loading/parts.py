@@ -80,15 +80,16 @@ def load_part(
             param_overrides.pop(key)  # taken inside
     edges = load_edges(sub_ld, doc.get("connections"), blocks, sub_values)
     edges += [e for p in sub_ld.parts.values() for e in p.edges]
-    inputs = _ports(sub_ld, doc, "inputs", blocks)
-    outputs = {p: refs[0] for p, refs in _ports(sub_ld, doc, "outputs", blocks).items()}
+    broken: set[str] = set()  # ports on blocks of a bad type
+    inputs = _ports(sub_ld, doc, "inputs", blocks, broken)
+    outputs = {p: refs[0] for p, refs in _ports(sub_ld, doc, "outputs", blocks, broken).items()}
     ld.problems += sub_ld.problems
     rename = {b: prefix + b for b in blocks}
     spec = PartSpec(
         name, sub_ld.path, line, list(rename.values()),
         {p: [(rename[b], q) for b, q in refs] for p, refs in inputs.items()},
         {p: (rename[b], q) for p, (b, q) in outputs.items()},
-        [_renamed(e, rename) for e in edges], sub_ld.parts, _broken_ports(sub_ld, doc),
+        [_renamed(e, rename) for e in edges], sub_ld.parts, broken,
     )  # fmt: skip
     ld.parts[name] = spec
     ld.broken |= {rename.get(b, prefix + b) for b in sub_ld.broken}
@@ -150,8 +151,11 @@ def _params(ld: LoadContext, item, name, doc, values, param_overrides) -> dict[s
     return params
 
 
-def _ports(ld: LoadContext, doc: LineDict, key: str, blocks: dict) -> dict[str, list]:
-    """The part's ``inputs:`` or ``outputs:`` (port: block.port, or a list for an input)."""
+def _ports(
+    ld: LoadContext, doc: LineDict, key: str, blocks: dict, broken: set[str]
+) -> dict[str, list]:
+    """The part's ``inputs:`` or ``outputs:`` (port: block.port, or a list for an input);
+    the ports on a block of a bad type go to ``broken`` (no errors of their own later)."""
     node = doc.get(key)
     if node is None:
         return {}
@@ -165,24 +169,14 @@ def _ports(ld: LoadContext, doc: LineDict, key: str, blocks: dict) -> dict[str, 
             ld.error(node.line(port), f"{key}: port name must be an identifier, got {port!r}")
             continue
         many = refs if isinstance(refs, list) else [refs]
+        if any(isinstance(r, str) and r.split(".")[0] in ld.broken for r in many):
+            broken.add(port)
         if kind == "OUTPUTS" and len(many) != 1:
             ld.error(node.line(port), f"output {port!r} must be one block.port, got {refs!r}")
             continue
         found = [r for ref in many for r in resolve_ports(ld, ref, blocks, kind, node.line(port))]
         if found:  # an input is wired only by a connection to it in the including graph
             out[port] = found
-    return out
-
-
-def _broken_ports(ld: LoadContext, doc: LineDict) -> set[str]:
-    """The part's ports on blocks whose type could not be resolved."""
-    out = set()
-    for key in ("inputs", "outputs"):
-        node = doc.get(key)
-        for port, refs in (node.items() if isinstance(node, dict) else ()):
-            many = refs if isinstance(refs, list) else [refs]
-            if any(isinstance(r, str) and r.split(".")[0] in ld.broken for r in many):
-                out.add(port)
     return out
 
 
