@@ -26,7 +26,8 @@ vars:
   master_id: {default: 1, min: 1, max: 127, doc: "CANopen node id of the driver's heartbeat"}
   bitrate: {default: 0, min: 0, doc: "bus bit rate in bit/s (0: the interface's own; socketcan takes ip link's)"}
   window_ms: {default: auto, min: 0, doc: "events per estimate: the last window_ms (auto: at least 200 ms and two loop periods, blocks/control/loop_plan.py; 0: one loop period)"}
-# window_ms, dither_um and dither_hz left at auto follow from loop_hz and stage
+  adcs_jitter_arcsec: {default: auto, min: 0, doc: "per axis, the platform's jitter faster than the event sensor resolves, for the self-assessment (auto: the disturbance's at noise, as an ADCS would specify it; 0: what the sensor sees only)"}
+# vars left at auto follow from loop_hz, stage and noise (blocks/control/loop_plan.py)
 derive: ultrafine.blocks.control.loop_plan:closed_loop_vars
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
@@ -35,12 +36,13 @@ blocks:
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
   - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", dither_adaptive: "${dither_adaptive}"}}
   - {name: stage, type: CanStage, params: {mode: "${stage}", interface: "${interface}", channel: "${channel}", simulate_drive: "${simulate_drive}", node_id: "${node_id}", master_id: "${master_id}", bitrate: "${bitrate}", travel_um: 500.0, max_speed_um_s: 200.0, rate_hz: 1000.0}}
+  - {name: self_assessment, type: PointingSelfAssessment, params: {stage_window_ms: "${window_ms}", unseen_arcsec: "${adcs_jitter_arcsec}"}}  # no truth
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: perception.packets}
-  - {from: perception.estimate, to: kalman.measurement}
+  - {from: perception.estimate, to: [kalman.measurement, self_assessment.estimate]}
   - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
   - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
-  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}
+  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage, self_assessment.stage], hold: true}
   - {from: camera.truth, to: evaluation.truth}

@@ -43,14 +43,15 @@ blocks:
   - {name: harmonics, type: HarmonicEstimator, params: {freqs_hz: [47.0, 83.0, 118.0], gain: "${feedforward_gain}"}}
   - {name: pid, type: PointingPid, params: {kp: 1.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", command_hz: 1000.0}}
   - {name: stage, type: SimulatedStage, params: {model: flexure}}
+  - {name: self_assessment, type: PointingSelfAssessment, params: {stage_window_ms: "${window_ms}"}}  # no truth
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: [perception.packets, harmonics.events]}
   - {from: perception.stars, to: harmonics.stars}
-  - {from: harmonics.model, to: pid.harmonics, policy: latest}
-  - {from: perception.estimate, to: kalman.measurement}
+  - {from: harmonics.model, to: [pid.harmonics, self_assessment.harmonics], policy: latest}
+  - {from: perception.estimate, to: [kalman.measurement, self_assessment.estimate]}
   - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
   - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
-  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}
+  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage, self_assessment.stage], hold: true}
   - {from: camera.truth, to: evaluation.truth}

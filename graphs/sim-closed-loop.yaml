@@ -19,7 +19,8 @@ vars:
   dither_um: {default: auto, min: 0, doc: "most radius of a circular stage dither that keeps a stabilised field visible (auto: 0.7; 0: off)"}
   dither_adaptive: {default: true, doc: "the dither grows only while the estimates find too few stars (false: always at dither_um)"}
   dither_hz: {default: auto, min: 0.1, doc: "dither frequency (auto: one turn per window)"}
-# window_ms, dither_um and dither_hz left at auto follow from loop_hz and stage
+  adcs_jitter_arcsec: {default: auto, min: 0, doc: "per axis, the platform's jitter faster than the event sensor resolves, for the self-assessment (auto: the disturbance's at noise, as an ADCS would specify it; 0: what the sensor sees only)"}
+# vars left at auto follow from loop_hz, stage and noise (blocks/control/loop_plan.py)
 derive: ultrafine.blocks.control.loop_plan:closed_loop_vars
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
@@ -28,12 +29,13 @@ blocks:
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: 100.0, stage_window_ms: "${window_ms}"}}
   - {name: pid, type: PointingPid, params: {kp: 1.0, lead_ms: 0.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", dither_adaptive: "${dither_adaptive}"}}
   - {name: stage, type: SimulatedStage, params: {model: "${stage}"}}
+  - {name: self_assessment, type: PointingSelfAssessment, params: {stage_window_ms: "${window_ms}", unseen_arcsec: "${adcs_jitter_arcsec}"}}  # no truth
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: perception.packets}
-  - {from: perception.estimate, to: kalman.measurement}
+  - {from: perception.estimate, to: [kalman.measurement, self_assessment.estimate]}
   - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}
   - {from: pid.command, to: [stage.command, evaluation.command], policy: latest}
-  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage], hold: true}
+  - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage, self_assessment.stage], hold: true}
   - {from: camera.truth, to: evaluation.truth}

@@ -11,10 +11,15 @@ work. docs/control.md ("Defaults by rate and stage") gives the measurements behi
   while the estimates find too few stars (a still sky makes no events at all). Fixed, it is
   on from DITHER_FROM_HZ: a loop that fast holds the field so still that its stars fire
   less (100 Hz on the flexure with a 100 ms window: 2.55 arcsec without, 1.25 with).
+* **The platform's jitter for the self-assessment** (``adcs_jitter_arcsec``): the simulated
+  disturbance's specified jitter at ``noise``, per axis, as an ADCS's jitter specification
+  or gyro would give it on orbit: a jitter redrawn every 10 ms is faster than the event
+  sensor resolves, so the loop cannot see it (``self_assessment.py``).
 """
 
 from __future__ import annotations
 
+from ultrafine.blocks.sim.disturbance import paper_jitter_sigma_arcsec
 from ultrafine.drivers.stage_models import FlexureParams, StepperParams
 from ultrafine.runtime.loading.derive import AUTO, Derived
 
@@ -31,9 +36,10 @@ def window_ms(loop_hz: float) -> float:
 
 
 def closed_loop_vars(v: dict) -> Derived:
-    """``window_ms``, ``dither_um`` and ``dither_hz`` from ``loop_hz`` and ``stage``, each
-    only where left at auto (a value given is kept, and what follows from it follows it);
-    warnings where the loop asks more than the stage or the events allow."""
+    """``window_ms``, ``dither_um`` and ``dither_hz`` from ``loop_hz`` and ``stage``, and
+    ``adcs_jitter_arcsec`` from ``noise``, each only where left at auto (a value given is
+    kept, and what follows from it follows it); warnings where the loop asks more than the
+    stage or the events allow."""
     hz, stage = float(v["loop_hz"]), v["stage"]
     window = _given("window_ms", v.get("window_ms"), window_ms(hz))
     effective = window if window > 0 else 1000.0 / hz  # 0: one loop period (the Batcher)
@@ -47,7 +53,10 @@ def closed_loop_vars(v: dict) -> Derived:
                         f"{MIN_WINDOW_MS:g} ms the star detector needs at the default sky "
                         "(in 2 ms windows it found no stars): set window_ms to at least "
                         f"{MIN_WINDOW_MS:g}, or leave it at auto")  # fmt: skip
-    values = {"window_ms": window, "dither_um": dither, "dither_hz": dither_hz}
+    jitter = round(paper_jitter_sigma_arcsec(float(v.get("noise", 0.0))), 6)
+    values = {"window_ms": window, "dither_um": dither, "dither_hz": dither_hz,
+              "adcs_jitter_arcsec": _given("adcs_jitter_arcsec", v.get("adcs_jitter_arcsec"),
+                                           jitter)}  # fmt: skip
     return Derived(values, warnings)
 
 

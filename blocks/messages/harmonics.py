@@ -38,3 +38,14 @@ class HarmonicModel(Message):
             float(w @ (sx * c - cx * s)),
             float(w @ (sy * c - cy * s)),
         )
+
+    def positions_px(self, t_s: np.ndarray) -> np.ndarray:
+        """The modelled motion (px; columns x, y) at each of the graph times ``t_s``."""
+        t_s = np.asarray(t_s, dtype=float)
+        if self.freqs_hz is None or not len(self.freqs_hz):
+            return np.zeros((len(t_s), 2))
+        wt = np.outer(t_s, 2 * np.pi * np.asarray(self.freqs_hz, dtype=float))
+        c, s = np.cos(wt), np.sin(wt)
+        x = c @ np.asarray(self.cos_x_px) + s @ np.asarray(self.sin_x_px)
+        y = c @ np.asarray(self.cos_y_px) + s @ np.asarray(self.sin_y_px)
+        return np.column_stack([x, y])

@@ -47,3 +47,20 @@ class PointingTruth(Message):
     stage_x_um: Any = array("<f8", "(n,)", "the stage position the simulator applied, x")
     stage_y_um: Any = array("<f8", "(n,)", "the stage position the simulator applied, y")
     stars_in_view: int = scalar(0, "stars whose image is on the sensor")
+
+
+@message
+class PointingAssessment(Message):
+    """The loop's own estimate of its true pointing error over the last ``span_s`` (no
+    ground truth): per axis, the standard deviation of the image position the stage left
+    uncancelled, reconstructed from the stage's reports and the star field's window
+    estimates (``seen_*``), and image motion faster than the sensor resolves, as
+    configured (``unseen_arcsec``), added in quadrature (``sigma_*_self_arcsec``)."""
+
+    span_s: float = scalar(0.0, "graph time the assessment covers")
+    sigma_x_self_arcsec: float = scalar(0.0, "the estimated true pointing error along x")
+    sigma_y_self_arcsec: float = scalar(0.0, "the estimated true pointing error along y")
+    seen_x_arcsec: float = scalar(0.0, "the part reconstructed from stage and estimates, x")
+    seen_y_arcsec: float = scalar(0.0, "the part reconstructed from stage and estimates, y")
+    unseen_arcsec: float = scalar(0.0, "motion faster than the sensor resolves, per axis")
+    assessed_fraction: float = scalar(0.0, "share of the span's stage reports assessed")
