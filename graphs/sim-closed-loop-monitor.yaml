@@ -50,4 +50,5 @@ connections:
   - {from: pid.command, to: monitor.command}
   - {from: stage.state, to: [camera.stage, kalman.stage, pid.stage, evaluation.stage, self_assessment.stage], hold: true}
   - {from: stage.state, to: monitor.stage}
+  - {from: self_assessment.assessment, to: monitor.assessment}
   - {from: camera.truth, to: evaluation.truth}

@@ -14,6 +14,7 @@ from ultrafine.blocks.messages.perception import (
     TrackerMap,
     TranslationEstimate,
 )
+from ultrafine.blocks.messages.pointing import PointingAssessment
 from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.monitor.live_source import LiveSource
 from ultrafine.blocks.monitor.page import page_html
@@ -40,7 +41,7 @@ class Monitor(Block):
     frame with detected stars, map stars and their matches; the pointing error against
     time with the ``limit_arcsec`` circle and the 3-sigma ellipse of the last ``window_s``;
     stage command and position with its status flags; event rate, noise share, stars,
-    tracker state, loop rate, per-block handler time and cycle slips, link latency; a
+    tracker state, loop rate, the loop's self-assessed error, per-block handler time and cycle slips, link latency; a
     banner for any hold, fault, lost or limit state. Every input is optional and has no
     handler: arrivals only replace the input's newest message (O(1)); the timer builds a
     snapshot, and the HTTP threads only read the last one, so a slow or vanished browser
@@ -57,6 +58,11 @@ class Monitor(Block):
     state = Input(FilterState, doc="the Kalman filter's state", required=False, keep=_KEEP)
     command = Input(StageCommand, doc="stage targets (pid.command)", required=False, keep=_KEEP)
     stage = Input(StageState, doc="stage position and status", required=False, keep=_KEEP)
+    assessment = Input(
+        PointingAssessment,
+        doc="the loop's estimate of its own error (self_assessment.assessment)",
+        required=False,
+    )
 
     rate_hz = Param(4.0, doc="snapshots per second (graph time)", unit="Hz", gt=0, max=50)
     address = Param(DEFAULT_ADDRESS, doc="address the page is served on")
@@ -123,6 +129,7 @@ class Monitor(Block):
             states=list(self.series["state"]),
             commands=list(self.series["command"]),
             stage=list(self.series["stage"]),
+            assessment=self.assessment.latest,
             runtime=runtime,
             runtime_before=self.runtime_before,
         )

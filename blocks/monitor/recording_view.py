@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 import ultrafine.blocks.messages.perception  # noqa: F401 - registers the message types
+import ultrafine.blocks.messages.pointing  # noqa: F401
 import ultrafine.blocks.messages.stage  # noqa: F401
 from ultrafine.blocks.monitor.frame_image import frame_png
 from ultrafine.blocks.monitor.snapshot import MonitorInputs, ViewSettings, build_snapshot
@@ -31,11 +32,12 @@ ROLES = {
     "ultrafine/FilterState": "state",
     "ultrafine/StageCommand": "command",
     "ultrafine/StageState": "stage",
+    "ultrafine/PointingAssessment": "assessment",
 }
 FRAME = "ultrafine/EventFrame"
 MONITOR_PORTS = (
     "batcher.frame median.out detector.stars tracker.map_view tracker.estimate kalman.state "
-    "pid.command stage.state"
+    "pid.command stage.state self_assessment.assessment"
 )
 
 
@@ -127,6 +129,7 @@ class RecordedRun:
             states=win["state"],
             commands=win["command"],
             stage=win["stage"],
+            assessment=self._latest("assessment", t_us),
         )
 
 

@@ -21,6 +21,7 @@ from ultrafine.blocks.messages.perception import (
     TrackerMap,
     TranslationEstimate,
 )
+from ultrafine.blocks.messages.pointing import PointingAssessment
 from ultrafine.blocks.messages.stage import StageCommand, StageState
 from ultrafine.blocks.monitor.banner import banner, status_flags
 from ultrafine.blocks.monitor.error_stats import ellipse_3sigma, rounded, thin
@@ -41,6 +42,7 @@ class MonitorInputs:
     states: Sequence[FilterState] = ()
     commands: Sequence[StageCommand] = ()
     stage: Sequence[StageState] = ()
+    assessment: PointingAssessment | None = None  # the loop's self-assessment, newest
     runtime: dict[str, Any] | None = None
     runtime_before: dict[str, Any] | None = None
 
@@ -122,7 +124,7 @@ def _loop_hz(states: Sequence[FilterState]) -> float | None:
 
 
 def _health(inp: MonitorInputs) -> dict[str, Any]:
-    f, est = inp.frame, inp.estimate
+    f, est, a = inp.frame, inp.estimate, inp.assessment
     raw = _events(f)
     span_s = (f.t_end_us - f.t_start_us) / 1e6 if f is not None else 0.0
     clean = inp.clean
@@ -136,6 +138,8 @@ def _health(inp: MonitorInputs) -> dict[str, Any]:
         "tracker_state": None if est is None else est.state,
         "loop_hz": _loop_hz(inp.states),
         "gated_total": int(inp.states[-1].gated_total) if inp.states else None,
+        "sigma_self_arcsec": None if a is None else [a.sigma_x_self_arcsec, a.sigma_y_self_arcsec],
+        "self_span_s": None if a is None else a.span_s,
     }
 
 

@@ -37,7 +37,8 @@ def test_given_values_are_kept_and_what_follows_from_them_follows():
     assert d.values["dither_hz"] == 10.0  # 0: one period, 100 ms
     d = closed_loop_vars({"loop_hz": 500, "stage": "flexure", "window_ms": 200,
                           "dither_um": 0, "dither_hz": 7})  # fmt: skip
-    assert d.values == {"window_ms": 200.0, "dither_um": 0.0, "dither_hz": 7.0}
+    assert d.values == {"window_ms": 200.0, "dither_um": 0.0, "dither_hz": 7.0,
+                        "adcs_jitter_arcsec": 0.0}  # fmt: skip
 
 
 def test_a_window_too_short_for_the_detector_is_a_warning_naming_the_limit():
@@ -60,3 +61,12 @@ def test_a_loop_faster_than_the_stage_follows_is_a_warning_naming_the_limit(stag
 def test_a_value_that_is_no_number_is_refused_by_name():
     with pytest.raises(ValueError, match="dither_um must be a number or auto, got 'big'"):
         closed_loop_vars({"loop_hz": 10, "stage": "stepper", **AUTOS, "dither_um": "big"})
+
+
+def test_the_platforms_jitter_for_the_self_assessment_follows_the_noise_level():
+    # NOTES.md: level L is 84.4 * L / 1e-6 arcsec of jitter per axis, redrawn every 10 ms
+    assert closed_loop_vars({"loop_hz": 10, "stage": "stepper", **AUTOS, "noise": 1e-8,
+                             "adcs_jitter_arcsec": "auto"}).values["adcs_jitter_arcsec"] == 0.844
+    given = closed_loop_vars({"loop_hz": 10, "stage": "stepper", **AUTOS, "noise": 1e-8,
+                              "adcs_jitter_arcsec": 0.0})  # fmt: skip
+    assert given.values["adcs_jitter_arcsec"] == 0.0  # the sensor's own view only

@@ -64,6 +64,7 @@ def test_a_recording_gives_the_snapshot_of_any_time(runs):
         "state",
         "command",
         "stage",
+        "assessment",
     }
     assert run.roles["frame"].topic == "batcher.frame"
     assert run.roles["clean"].topic == "median.out"
@@ -77,6 +78,8 @@ def test_a_recording_gives_the_snapshot_of_any_time(runs):
     late = source.snapshot({})  # the end: the stage has sat at its 40 um limit
     assert any("travel limit" in line["text"] for line in late["banner"])
     assert len(late["error"]["t_s"]) > len(early["error"]["t_s"]) > 0
+    sx, sy = late["health"]["sigma_self_arcsec"]  # the loop's own estimate of its error
+    assert 0 < sx < 100 and 0 < sy < 100 and late["health"]["self_span_s"] == 10.0
     png = source.frame_png({"key": str(early["frame"]["key"]), "t_s": "1.0"})
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
 

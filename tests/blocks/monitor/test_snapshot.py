@@ -210,3 +210,16 @@ def test_banner_rules():
         "stage at its travel limit (x) and held there",
         "stage asks for a re-centre (attitude offload)",
     ]  # a bit the monitor cannot name
+
+
+def test_health_shows_the_loops_self_assessment():
+    from ultrafine.blocks.messages.pointing import PointingAssessment
+
+    a = PointingAssessment(t_us=5_000_000, span_s=10.0, sigma_x_self_arcsec=0.61,
+                           sigma_y_self_arcsec=0.58)  # fmt: skip
+    snap = build_snapshot(MonitorInputs(now_us=5_000_000, assessment=a), ViewSettings(), seq=1)
+    assert snap["health"]["sigma_self_arcsec"] == [0.61, 0.58]
+    assert snap["health"]["self_span_s"] == 10.0
+    bare = build_snapshot(MonitorInputs(now_us=5_000_000), ViewSettings(), seq=2)
+    assert bare["health"]["sigma_self_arcsec"] is None
+    json.dumps(snap)
