@@ -33,7 +33,10 @@ __all__ = [
     "jitter_rms_arcsec",
     "open_loop_bound",
     "ratio",
+    "self_ratio",
 ]
+
+SELF_TOLERANCE = 1.5  # issue 17: the self-assessment within this factor of the true σ
 
 # the open-loop experiments and the modes whose paper claims (paper_numbers.paper_claim) they test
 OPEN_LOOP_MODES = {"open_10hz": "10hz", "open_hf": "hf"}
@@ -157,3 +160,14 @@ def _cell(runs: list[dict[str, Any]]) -> Cell:
         rows=kept.get("rows") if kept else None,
         settle_s=kept.get("settle_s") if kept else None,
     )
+
+
+def self_ratio(cell: Cell, axis: str) -> float | None:
+    """The worst seed's true σ over the self-assessed σ along ``axis`` (the one farthest
+    from 1 either way); None without both metrics."""
+    true = cell.values.get(f"sigma_{axis}_arcsec", [])
+    own = cell.values.get(f"sigma_{axis}_self_arcsec", [])
+    pairs = [(t, s) for t, s in zip(true, own, strict=False) if s > 0]
+    if not pairs or len(true) != len(own):
+        return None
+    return max((t / s for t, s in pairs), key=lambda r: max(r, 1 / r))

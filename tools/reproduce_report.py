@@ -19,6 +19,7 @@ from ultrafine.tools.reproduce_cells import (
     Cells,
     open_loop_bound,
     ratio,
+    self_ratio,
 )
 from ultrafine.tools.reproduce_matrix import OPEN_NOISES, TABLE4_NOISES, TRAJECTORIES
 from ultrafine.tools.reproduce_summary import summary
@@ -146,9 +147,9 @@ def _table4(cells: Cells, exp: str, title: str) -> list[str]:
     lines = [
         f"### {title}",
         "",
-        "| trajectory | axis | noise | ours: true σ | ours: measured σ | paper Table 4 | "
-        "ratio (true / paper) | beaten |",
-        "| --- | --- | --- | ---: | ---: | ---: | ---: | --- |",
+        "| trajectory | axis | noise | ours: true σ | ours: measured σ | ours: self-assessed σ "
+        "| true / self, worst seed | paper Table 4 | ratio (true / paper) | beaten |",
+        "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for traj in TRAJECTORIES:
         for axis in ("x", "y"):
@@ -161,10 +162,16 @@ def _table4(cells: Cells, exp: str, title: str) -> list[str]:
                 beaten = "-" if ours is None else ("yes" if ours < paper else "**no**")
                 lines.append(
                     f"| {traj} | {axis} | {n:g} | {c.text(f'sigma_{axis}_arcsec')} | "
-                    f"{c.text(f'sigma_{axis}_measured_arcsec')} | {paper:.2f} | "
+                    f"{c.text(f'sigma_{axis}_measured_arcsec')} | "
+                    f"{c.text(f'sigma_{axis}_self_arcsec')} | {_self(c, axis)} | {paper:.2f} | "
                     f"{ratio(ours, paper)} | {beaten} |"
                 )
     return lines + [""]
+
+
+def _self(cell, axis: str) -> str:
+    r = self_ratio(cell, axis)
+    return "-" if r is None else f"{r:.2f}"
 
 
 def _table5(cells: Cells) -> list[str]:
@@ -216,8 +223,9 @@ def _realistic(cells: Cells, prefix: str, fig: str | None) -> list[str]:
         "harmonics at 47/83/118 Hz, flexure stage, 100 Hz loop "
         "(`graphs/sim-closed-loop-realistic.yaml`). Anchor: ASTERIA's 0.5 arcsec RMS.",
         "",
-        "| run | graph time (s) | true σx | true σy | RMS radial | ratio σx / 0.5 |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| run | graph time (s) | true σx | true σy | RMS radial | ratio σx / 0.5 | "
+        "self-assessed σx / σy | true / self, worst seed (x, y) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for c in sorted(cs, key=lambda c: -c.point.get("feedforward_gain", 0)):
         ff = c.point.get("feedforward_gain", 0)
@@ -226,7 +234,9 @@ def _realistic(cells: Cells, prefix: str, fig: str | None) -> list[str]:
             f"| {label} | {c.point.get('duration_s', 0):g} | "
             f"{c.text('sigma_x_arcsec')} | {c.text('sigma_y_arcsec')} | "
             f"{c.text('rms_radial_arcsec')} | "
-            f"{ratio(c.mean('sigma_x_arcsec'), ASTERIA_RMS_ARCSEC)} |"
+            f"{ratio(c.mean('sigma_x_arcsec'), ASTERIA_RMS_ARCSEC)} | "
+            f"{c.text('sigma_x_self_arcsec')} / {c.text('sigma_y_self_arcsec')} | "
+            f"{_self(c, 'x')}, {_self(c, 'y')} |"
         )
     lines.append("")
     if fig:
@@ -247,7 +257,10 @@ def render(cells: Cells, meta: dict[str, Any], out_dir: Path, prefix: str = "") 
         "",
         "σ per axis after the evaluation's settle time. *True*: the residual motion of "
         "the star field from ground truth; *measured*: the σ of the filter's estimate, "
-        "what the event sensor saw, as the paper measured it.",
+        "what the event sensor saw, as the paper measured it; *self-assessed*: what the loop "
+        "estimates of its true σ without ground truth (`PointingSelfAssessment`, "
+        "docs/control.md), with the platform's jitter as its ADCS would specify it; the "
+        "target is within 1.5x of the true σ (issue 17).",
         "",
     ]
     for exp, title in (

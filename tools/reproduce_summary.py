@@ -10,9 +10,11 @@ from ultrafine.tools.reproduce_cells import (
     ASTERIA_RMS_ARCSEC,
     PAPER_TABLE4,
     PAPER_TABLE5,
+    SELF_TOLERANCE,
     Cells,
     jitter_rms_arcsec,
     open_loop_bound,
+    self_ratio,
 )
 
 
@@ -61,6 +63,21 @@ def summary(cells: Cells) -> list[str]:
         if pairs:
             met, n = _count(pairs)
             lines.append(f"- {what}: true σ below the paper's Table 4 in {met} of {n} axis-cells")
+    own = [
+        self_ratio(c, axis)
+        for exp in ("closed_stepper10", "closed_flexure500", "realistic")
+        for c in cells.of(exp)
+        if exp != "realistic" or c.point.get("feedforward_gain")
+        for axis in ("x", "y")
+    ]
+    own = [r for r in own if r is not None]
+    if own:
+        held = sum(1 / SELF_TOLERANCE <= r <= SELF_TOLERANCE for r in own)
+        far = max(own, key=lambda r: max(r, 1 / r))
+        lines.append(
+            f"- self-assessment (no ground truth) within {SELF_TOLERANCE}x of the true σ at "
+            f"the worst seed: {held} of {len(own)} axis-cells (farthest: true / self {far:.2f})"
+        )
     comp = cells.find("compute")
     if comp is not None and comp.mean("system_median_ms") is not None:
         desk = next(iter(PAPER_TABLE5.values()))[0]

@@ -152,6 +152,11 @@ def test_command_writes_report_figures_and_json_then_reuses_the_cache(tmp_path):
     assert data["meta"]["runs"] == {"total": 3, "cached": 0, "computed": 3, "failed": 0}
     sig = {c["point"]["trajectory"]: c["metrics"]["sigma_x_arcsec"]["mean"] for c in data["cells"]}
     assert set(sig) == {"linear", "square", "circle"} and all(v > 0 for v in sig.values())
+    # the loop's own estimate of its error, beside the truth (issue 17: within 1.5x)
+    own = {c["point"]["trajectory"]: c["metrics"]["sigma_x_self_arcsec"]["mean"]
+           for c in data["cells"]}  # fmt: skip
+    assert all(0.5 < sig[t] / own[t] < 2.0 for t in sig), (sig, own)
+    assert "- self-assessment (no ground truth) within 1.5x of the true σ" in report
     assert main(args) == 0
     data = json.loads((out / "results.json").read_text())
     assert data["meta"]["runs"]["cached"] == 3
