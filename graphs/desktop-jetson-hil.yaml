@@ -46,14 +46,16 @@ blocks:
   - {name: evaluation, type: ClosedLoopEvaluation, host: desktop}
   # Jetson: perception, estimation, control, the stage driver
   - {name: perception, graph: parts/perception.yaml, host: jetson, params: {window_hz: "${loop_hz}"}}  # batcher .. tracker
+  - {name: self_assessment, type: PointingSelfAssessment, host: jetson}  # the loop's own error, no truth
   - {name: control, graph: parts/stage-control.yaml, host: jetson, params: {stage: "${stage}", can_interface: "${can_interface}", can_channel: "${can_channel}", simulate_drive: "${simulate_drive}", command_deadline_ms: "${command_deadline_ms}", max_age_ms: "${max_age_ms}"}}  # kalman, pid, stage
 connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: perception.packets, policy: latest, max_age_ms: "${events_max_age_ms}"}  # crosses
-  - {from: perception.estimate, to: control.measurement}
+  - {from: perception.estimate, to: [control.measurement, self_assessment.estimate]}
   - {from: control.stage, to: camera.stage, hold: true, policy: latest, max_age_ms: "${state_max_age_ms}"}  # crosses
   - {from: camera.truth, to: evaluation.truth}
   - {from: control.state, to: evaluation.estimate}  # crosses
   - {from: control.command, to: evaluation.command}  # crosses
   - {from: control.stage, to: evaluation.stage, hold: true}  # crosses
-record: {ports: [camera.truth, tracker.estimate, kalman.state, pid.command, stage.state]}
+  - {from: control.stage, to: self_assessment.stage, hold: true}
+record: {ports: [camera.truth, tracker.estimate, kalman.state, pid.command, stage.state, self_assessment.assessment]}

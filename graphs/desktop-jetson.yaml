@@ -49,16 +49,18 @@ blocks:
   - {name: perception, graph: parts/perception.yaml, host: jetson, process: perception, params: {window_hz: "${loop_hz}"}}  # batcher .. tracker
   # Jetson, process control: estimation, control and the stage driver
   - {name: control, graph: parts/stage-control.yaml, host: jetson, process: control, params: {stage: "${stage}", can_interface: "${can_interface}", can_channel: "${can_channel}", simulate_drive: "${simulate_drive}", command_deadline_ms: "${command_deadline_ms}", max_age_ms: "${max_age_ms}"}}  # kalman, pid, stage
+  # Jetson: the loop's own estimate of its error, from what it has (no ground truth)
+  - {name: self_assessment, type: PointingSelfAssessment, host: jetson, process: control}
   # desktop: evaluation (and the recording below: the monitoring)
   - {name: evaluation, type: ClosedLoopEvaluation, host: desktop}
 connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: perception.packets}
-  - {from: perception.estimate, to: control.measurement}
-  - {from: control.stage, to: camera.stage, hold: true}
+  - {from: perception.estimate, to: [control.measurement, self_assessment.estimate]}
+  - {from: control.stage, to: [camera.stage, self_assessment.stage], hold: true}
   # to the desktop: never blocking the Jetson
   - {from: control.state, to: evaluation.estimate}
   - {from: control.command, to: evaluation.command}
   - {from: control.stage, to: evaluation.stage, hold: true}
   - {from: camera.truth, to: evaluation.truth}
-record: {ports: [tracker.estimate, kalman.state, pid.command, stage.state], foxglove: true}
+record: {ports: [tracker.estimate, kalman.state, pid.command, stage.state, self_assessment.assessment], foxglove: true}

@@ -21,6 +21,7 @@ import time
 import pytest
 from netns import TwoHosts, kill_host, stop, wait_for, wait_recorded
 
+import ultrafine.blocks.messages.pointing  # noqa: F401 - registers PointingAssessment
 import ultrafine.blocks.messages.stage  # noqa: F401 - registers StageState for decode
 from ultrafine.drivers.stage_models import STATUS_HOLD
 from ultrafine.runtime.recording.read import read_messages
@@ -59,7 +60,8 @@ def _states(path) -> list:
 
 
 def test_killing_the_desktop_leaves_the_jetson_loop_running(hosts, repo, tmp_path):
-    record = ["--record", "stage.state", "--record", "pid.command"]
+    record = ["--record", "stage.state", "--record", "pid.command",
+              "--record", "self_assessment.assessment"]  # fmt: skip
     jetson = _start(hosts, repo, tmp_path, "jetson", LONG_S, record)
     desktop = _start(hosts, repo, tmp_path, "desktop", LONG_S)
     rec = tmp_path / "jetson" / "recording.mcap"
@@ -97,6 +99,10 @@ def test_killing_the_desktop_leaves_the_jetson_loop_running(hosts, repo, tmp_pat
     assert len(after) >= 30, "the loop stopped when the desktop went"
     assert len(states) >= 20, "the stage state stopped coming after the desktop went"
     assert rate_after >= 0.6 * rate_before, "the loop slowed down without the desktop"
+    # the loop's own estimate of its error is the Jetson's: it goes on without the desktop
+    own = [decode(m.data) for m in read_messages(rec, {"self_assessment.assessment"})]
+    late = [a for a in own if a.t_us > kill_us + 1_000_000]
+    assert late and all(0 < a.sigma_x_self_arcsec < 100 for a in late)
 
 
 def _children(pid: int) -> dict[str, int]:
