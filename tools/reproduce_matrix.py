@@ -115,7 +115,7 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             "closed loop, stepper stage, 10 Hz (paper Table 4, Fig. 12)",
             "sim-closed-loop.yaml",
             _grid(trajectory=traj, noise=(1e-8,) if q else TABLE4_NOISES),
-            n(3),
+            n(5),  # issue 17: means and the worst of 5 seeds
             8.0 if q else 20.0,
             base=STEPPER10,
             keep=(circle_1e8,),
@@ -129,7 +129,7 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             ({"trajectory": "circle", "noise": 1e-8},)
             if q
             else _grid(trajectory=traj, noise=TABLE4_NOISES),
-            n(3),
+            n(5),  # issue 17: means and the worst of 5 seeds
             3.0 if q else 8.0,
             base=FLEXURE500,
             keep=(circle_1e8,),

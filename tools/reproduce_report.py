@@ -147,9 +147,10 @@ def _table4(cells: Cells, exp: str, title: str) -> list[str]:
     lines = [
         f"### {title}",
         "",
-        "| trajectory | axis | noise | ours: true σ | ours: measured σ | ours: self-assessed σ "
-        "| true / self, worst seed | paper Table 4 | ratio (true / paper) | beaten |",
-        "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| trajectory | axis | noise | ours: true σ | true σ, worst seed | ours: measured σ | "
+        "ours: self-assessed σ | true / self, worst seed | paper Table 4 | "
+        "ratio (true / paper) | beaten |",
+        "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for traj in TRAJECTORIES:
         for axis in ("x", "y"):
@@ -162,11 +163,17 @@ def _table4(cells: Cells, exp: str, title: str) -> list[str]:
                 beaten = "-" if ours is None else ("yes" if ours < paper else "**no**")
                 lines.append(
                     f"| {traj} | {axis} | {n:g} | {c.text(f'sigma_{axis}_arcsec')} | "
+                    f"{_worst(c, f'sigma_{axis}_arcsec')} | "
                     f"{c.text(f'sigma_{axis}_measured_arcsec')} | "
                     f"{c.text(f'sigma_{axis}_self_arcsec')} | {_self(c, axis)} | {paper:.2f} | "
                     f"{ratio(ours, paper)} | {beaten} |"
                 )
     return lines + [""]
+
+
+def _worst(cell, name: str) -> str:
+    v = cell.values.get(name)
+    return f"{max(v):.3g}" if v else "-"
 
 
 def _self(cell, axis: str) -> str:

@@ -60,9 +60,19 @@ def summary(cells: Cells) -> list[str]:
             for c in cells.of(exp)
             for axis in ("x", "y")
         ]
+        worst = [
+            (
+                max(c.values.get(f"sigma_{axis}_arcsec") or [None]),
+                PAPER_TABLE4[(c.point["trajectory"], axis, c.point["noise"])],
+            )
+            for c in cells.of(exp)
+            for axis in ("x", "y")
+        ]
         if pairs:
             met, n = _count(pairs)
-            lines.append(f"- {what}: true σ below the paper's Table 4 in {met} of {n} axis-cells")
+            met_worst, _ = _count(worst)
+            lines.append(f"- {what}: true σ below the paper's Table 4 in {met} of {n} axis-cells "
+                         f"({met_worst} at the worst seed)")  # fmt: skip
     own = [
         self_ratio(c, axis)
         for exp in ("closed_stepper10", "closed_flexure500", "realistic")
