@@ -29,6 +29,7 @@ from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param
 
 _BIN_US = 1_000_000  # the span's sums are kept per second of graph time
+_MAX_WAIT_US = 5_000_000  # stage reports no estimate has followed for this long are dropped
 
 
 class PointingSelfAssessment(Block):
@@ -77,6 +78,7 @@ class PointingSelfAssessment(Block):
         self.refs: dict[int, np.ndarray] = {}
         self.reports: dict[int, int] = {}  # stage reports per second
         self.total_reports = 0
+
     @on(estimate)
     def reconstruct(self, e: TranslationEstimate) -> None:
         """Assess the stage reports since the last estimate: the sky's image position,
@@ -164,6 +166,7 @@ class PointingSelfAssessment(Block):
     @every("publish_hz")
     def publish(self, t_us: int) -> None:
         self._take_stage()
+        self._assess_until(t_us - _MAX_WAIT_US, None)  # no estimates at all: bounded memory
         first = (t_us - int(self.span_s * 1e6)) // _BIN_US
         self.bins = {key: v for key, v in self.bins.items() if key[0] >= first}
         self.reports = {k: v for k, v in self.reports.items() if k >= first}

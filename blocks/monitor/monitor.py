@@ -38,14 +38,15 @@ def _by_window(port: BoundInput, t_end_us: int | None) -> Any:
 
 class Monitor(Block):
     """Serves a page on ``address:port`` that shows the loop live, at ``rate_hz``: the event
-    frame with detected stars, map stars and their matches; the pointing error against
-    time with the ``limit_arcsec`` circle and the 3-sigma ellipse of the last ``window_s``;
-    stage command and position with its status flags; event rate, noise share, stars,
-    tracker state, loop rate, the loop's self-assessed error, per-block handler time and cycle slips, link latency; a
-    banner for any hold, fault, lost or limit state. Every input is optional and has no
-    handler: arrivals only replace the input's newest message (O(1)); the timer builds a
-    snapshot, and the HTTP threads only read the last one, so a slow or vanished browser
-    never holds up a block. Wire the inputs from the blocks whose output they name.
+    frame with detected stars, map stars and their matches; the pointing error against time
+    with the ``limit_arcsec`` circle and the 3-sigma ellipse of the last ``window_s``; stage
+    command and position with its status flags; event rate, noise share, stars, tracker
+    state, loop rate, the loop's self-assessed error, per-block handler time and cycle
+    slips, link latency; a banner for any hold, fault, lost or limit state. Every input is
+    optional and has no handler: arrivals only replace the input's newest message (O(1));
+    the timer builds a snapshot, and the HTTP threads only read the last one, so a slow or
+    vanished browser never holds up a block. Wire the inputs from the blocks whose output
+    they name.
     """
 
     frame = Input(EventFrame, doc="raw event frame (batcher.frame)", required=False, keep=8)
