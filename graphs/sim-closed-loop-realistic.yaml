@@ -18,6 +18,7 @@ vars:
   wheel_47_arcsec: {default: 2.0, min: 0, doc: "reaction-wheel harmonic at 47 Hz, per axis"}
   wheel_83_arcsec: {default: 1.5, min: 0, doc: "reaction-wheel harmonic at 83 Hz, per axis"}
   wheel_118_arcsec: {default: 1.0, min: 0, doc: "reaction-wheel harmonic at 118 Hz, per axis"}
+  wheel_drift_hz_s: {default: 0.0, doc: "each harmonic's frequency changes by this much a second (wheels spinning up: +; the ADCS reports the speeds)"}
   loop_hz: {default: 100.0, min: 1, max: 2000, doc: "control loop rate (estimates per second)"}
   window_ms: {default: 400.0, min: 0, doc: "sliding event window per estimate (whole dither turns)"}
   q_px_s2: {default: 1.0, min: 0.001, doc: "Kalman process noise: an ADCS drifts smoothly"}
@@ -32,13 +33,13 @@ blocks:
         - {kind: linear, speed_arcsec_s: "${drift_arcsec_s}", angle_deg: 30.0}
         - {kind: sine, freq_hz: 0.01, amplitude_x_arcsec: "${wander_arcsec}", amplitude_y_arcsec: "${wander_arcsec}"}
         - {kind: random_walk, sigma_arcsec_per_sqrt_s: 0.2, rate_hz: 100.0}
-        - {kind: sine, freq_hz: 47.0, amplitude_x_arcsec: "${wheel_47_arcsec}", amplitude_y_arcsec: "${wheel_47_arcsec}", phase_y_deg: 90.0}
-        - {kind: sine, freq_hz: 83.0, amplitude_x_arcsec: "${wheel_83_arcsec}", amplitude_y_arcsec: "${wheel_83_arcsec}", phase_x_deg: 30.0, phase_y_deg: 150.0}
-        - {kind: sine, freq_hz: 118.0, amplitude_x_arcsec: "${wheel_118_arcsec}", amplitude_y_arcsec: "${wheel_118_arcsec}", phase_x_deg: 60.0, phase_y_deg: 10.0}
+        - {kind: sine, freq_hz: 47.0, wheel: true, drift_hz_s: "${wheel_drift_hz_s}", amplitude_x_arcsec: "${wheel_47_arcsec}", amplitude_y_arcsec: "${wheel_47_arcsec}", phase_y_deg: 90.0}
+        - {kind: sine, freq_hz: 83.0, wheel: true, drift_hz_s: "${wheel_drift_hz_s}", amplitude_x_arcsec: "${wheel_83_arcsec}", amplitude_y_arcsec: "${wheel_83_arcsec}", phase_x_deg: 30.0, phase_y_deg: 150.0}
+        - {kind: sine, freq_hz: 118.0, wheel: true, drift_hz_s: "${wheel_drift_hz_s}", amplitude_x_arcsec: "${wheel_118_arcsec}", amplitude_y_arcsec: "${wheel_118_arcsec}", phase_x_deg: 60.0, phase_y_deg: 10.0}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
   - {name: perception, graph: parts/perception.yaml, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}  # batcher .. tracker
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: "${q_px_s2}", stage_window_ms: "${window_ms}"}}
-  # the wheels' speeds come from the ADCS: their harmonics are learnt from the events
+  # the wheels' speeds come from the ADCS (followed as they change): their harmonics are learnt from the events
   # (amplitude and phase) and cancelled by feed-forward, far above the loop's bandwidth
   - {name: harmonics, type: HarmonicEstimator, params: {freqs_hz: [47.0, 83.0, 118.0], gain: "${feedforward_gain}"}}
   - {name: pid, type: PointingPid, params: {kp: 1.0, stage_window_ms: "${window_ms}", dither_um: "${dither_um}", dither_hz: "${dither_hz}", command_hz: 1000.0}}
@@ -49,6 +50,7 @@ connections:
   - {from: pointing.drift, to: camera.drift}
   - {from: camera.events, to: [perception.packets, harmonics.events]}
   - {from: perception.stars, to: harmonics.stars}
+  - {from: pointing.wheels, to: harmonics.speeds}  # the ADCS's wheel tachometers
   - {from: harmonics.model, to: [pid.harmonics, self_assessment.harmonics], policy: latest}
   - {from: perception.estimate, to: [kalman.measurement, self_assessment.estimate]}
   - {from: kalman.state, to: [pid.estimate, evaluation.estimate]}

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from ultrafine.blocks.messages.events import EventPacket
-from ultrafine.blocks.messages.harmonics import HarmonicModel
+from ultrafine.blocks.messages.harmonics import HarmonicModel, WheelSpeeds
 from ultrafine.blocks.messages.perception import StarList
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
@@ -19,6 +19,11 @@ class HarmonicEstimator(Block):
     loop closed through event windows of tens of ms can follow, but a sinusoid is
     predictable: this block learns each one's amplitude and phase so the controller can
     cancel it by feed-forward (adaptive feed-forward, LMS).
+
+    Wheels change speed during an exposure: wired to the ADCS's reported speeds
+    (``speeds``), the harmonics follow them. Each learnt amplitude and phase is carried
+    over to the new frequency so that the modelled motion is continuous at the report's
+    time (the phase of a harmonic whose frequency changes is the integral of it).
 
     The sensing: an event fires on the side of a star the image is moving towards (ON
     ahead, OFF behind), so the polarity-signed offset of events from their star's centre
@@ -33,6 +38,12 @@ class HarmonicEstimator(Block):
 
     events = Input(EventPacket, doc="the camera's events")
     stars = Input(StarList, doc="where the stars are (the detector's centroids)")
+    speeds = Input(
+        WheelSpeeds,
+        doc="the wheels' harmonics' frequencies now, from the ADCS (optional: without it "
+        "they stay at freqs_hz)",
+        required=False,
+    )
     model = Output(HarmonicModel, doc="the learnt harmonics, one per block")
     freqs_hz = Param([47.0], doc="the harmonics' frequencies (the wheels' speeds)", type=list)
     block_ms = Param(200.0, doc="events per fit", unit="ms", gt=0)
@@ -47,6 +58,7 @@ class HarmonicEstimator(Block):
     sense_phase_deg = Param(30.0, doc="lag of the signed offsets behind the motion", unit="deg")
     max_px = Param(3.0, doc="largest amplitude believed (px)", unit="px", gt=0)
     min_events = Param(300, doc="fewer events near stars in a block: no update", min=1)
+    follow_speeds = Param(True, doc="follow the speeds input (false: stay at freqs_hz)")
 
     @classmethod
     def check_params(cls, values: dict) -> None:
@@ -61,6 +73,20 @@ class HarmonicEstimator(Block):
         self.block_end_us: int | None = None
         self.parts: list[np.ndarray] = []
         self.updates = 0
+        self.bad_speeds = 0
+
+    @on(speeds)
+    def follow(self, m: WheelSpeeds) -> None:
+        """New frequencies from the ADCS: h e^{i w t0} = h' e^{i w' t0} keeps the model's
+        motion (Re h e^{i w t}) continuous at the report's time t0."""
+        if not self.follow_speeds:
+            return
+        new = 2 * np.pi * np.asarray(m.freqs_hz, dtype=float)
+        if new.shape != self.w.shape or not np.all(new > 0):
+            self.bad_speeds += 1  # counted, not used: one per harmonic, in freqs_hz's order
+            return
+        self.h *= np.exp(1j * (self.w - new) * (m.t_us / 1e6))[None, :]
+        self.w = new
 
     @on(events)
     def take(self, p: EventPacket) -> None:
@@ -128,6 +154,8 @@ class HarmonicEstimator(Block):
         ``{name}_{f}hz_x_px`` (A) and ``{name}_{f}hz_x_deg`` (phase), as a disturbance's
         ``sine`` component is specified."""
         self.metric(f"{self.name}_updates", self.updates)
+        if self.bad_speeds:
+            self.metric(f"{self.name}_bad_speeds", self.bad_speeds)
         for k, f in enumerate(self.freqs_hz):
             for axis, h in zip("xy", self.h[:, k], strict=True):
                 cos_px, sin_px = h.real, -h.imag

@@ -49,3 +49,11 @@ class HarmonicModel(Message):
         x = c @ np.asarray(self.cos_x_px) + s @ np.asarray(self.sin_x_px)
         y = c @ np.asarray(self.cos_y_px) + s @ np.asarray(self.sin_y_px)
         return np.column_stack([x, y])
+
+
+@message
+class WheelSpeeds(Message):
+    """The reaction wheels' harmonics' frequencies now, as the ADCS reports them (its
+    tachometers): one per harmonic, in the order of the harmonic estimator's ``freqs_hz``."""
+
+    freqs_hz: Any = array("<f8", "(k,)", "each harmonic's frequency now")

@@ -8,9 +8,9 @@ evaluated on increasing times. The paper's trajectories (Table 3) start at the o
 - ``circle``: radius 180 arcsec, one lap in 45 s, starting at the origin.
 
 Others: ``jitter`` (white Gaussian per axis, redrawn at ``rate_hz``, not accumulating: the
-paper's noise levels, NOTES.md), ``sine`` (reaction-wheel harmonics), ``random_walk``
-(ADCS drift), ``step``, and the manoeuvres ``attitude_steps`` and ``slews``
-(blocks/sim/manoeuvres.py). Everything but jitter is the *nominal* motion.
+paper's noise levels, NOTES.md), ``sine`` (reaction-wheel harmonics, whose speeds may
+drift), ``random_walk`` (ADCS drift), ``step``, and the manoeuvres ``attitude_steps`` and
+``slews`` (blocks/sim/manoeuvres.py). Everything but jitter is the *nominal* motion.
 """
 
 from __future__ import annotations
@@ -63,6 +63,10 @@ class Circle:
 
 
 class Sine:
+    """A sinusoid; a reaction-wheel harmonic when ``wheel`` (the ADCS reports its speed):
+    ``freq_hz`` at t = 0, changing by ``drift_hz_s`` each second (a wheel spinning up or
+    down; its phase is the integral of its frequency)."""
+
     def __init__(
         self,
         freq_hz: float,
@@ -70,13 +74,21 @@ class Sine:
         amplitude_y_arcsec: float = 0.0,
         phase_x_deg: float = 0.0,
         phase_y_deg: float = 90.0,
+        drift_hz_s: float = 0.0,
+        wheel: bool = False,
     ) -> None:
+        self.f0, self.drift, self.wheel = freq_hz, drift_hz_s, bool(wheel)
         self.w = 2 * math.pi * freq_hz
         self.ax, self.ay = amplitude_x_arcsec, amplitude_y_arcsec
         self.px, self.py = math.radians(phase_x_deg), math.radians(phase_y_deg)
 
+    def freq_hz(self, t_s: float) -> float:
+        """The frequency at ``t_s``: what the wheel's tachometer reads."""
+        return self.f0 + self.drift * t_s
+
     def sample(self, t: np.ndarray):
-        return self.ax * np.sin(self.w * t + self.px), self.ay * np.sin(self.w * t + self.py)
+        wt = self.w * t if not self.drift else 2 * math.pi * (self.f0 + 0.5 * self.drift * t) * t
+        return self.ax * np.sin(wt + self.px), self.ay * np.sin(wt + self.py)
 
 
 class Step:

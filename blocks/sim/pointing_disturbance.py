@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ultrafine.blocks.messages.harmonics import WheelSpeeds
 from ultrafine.blocks.messages.pointing import DriftSamples
-from ultrafine.blocks.sim.disturbance import KINDS, build_component, make_disturbance
+from ultrafine.blocks.sim.disturbance import KINDS, Sine, build_component, make_disturbance
 from ultrafine.runtime.block import Block, Output, every
 from ultrafine.runtime.params import Param, ParamError
 
@@ -18,6 +19,11 @@ class PointingDisturbance(Block):
     """
 
     drift = Output(DriftSamples, doc="drift samples (arcsec) of the next window, with truth")
+    wheels = Output(
+        WheelSpeeds,
+        doc="the frequencies now of the sine components marked wheel: true, in their order "
+        "(the ADCS's wheel tachometers)",
+    )
     trajectory = Param(
         "none", doc="the paper's Table 3 trajectory", choices=("none", "linear", "square", "circle")
     )
@@ -64,9 +70,13 @@ class PointingDisturbance(Block):
             self.rng,
         )
         self._next_sample = 0  # index of the next sample time, k / sample_hz
+        self._wheels = [c for c in self._model.nominal if isinstance(c, Sine) and c.wheel]
 
     @every("publish_hz")
     def publish(self, t_us: int) -> None:
+        if self._wheels and self.wheels.connected:
+            speeds = np.array([w.freq_hz(t_us / 1e6) for w in self._wheels])
+            self.wheels.publish(WheelSpeeds(t_us=t_us, freqs_hz=speeds))
         t_end_us = int(round(t_us + 1e6 / self.publish_hz))
         k_end = int(np.ceil(t_end_us * self.sample_hz / 1e6 - 1e-9))
         k = np.arange(self._next_sample, k_end)

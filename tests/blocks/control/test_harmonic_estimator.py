@@ -13,7 +13,7 @@ import pytest
 from ultrafine.blocks.control.harmonic_estimator import HarmonicEstimator
 from ultrafine.blocks.control.pid import PointingPid
 from ultrafine.blocks.messages.events import EVENT_DTYPE, EventPacket
-from ultrafine.blocks.messages.harmonics import HarmonicModel
+from ultrafine.blocks.messages.harmonics import HarmonicModel, WheelSpeeds
 from ultrafine.blocks.messages.perception import FilterState, StarList
 from ultrafine.runtime.execution.harness import BlockHarness
 from ultrafine.runtime.params import ParamError
@@ -141,3 +141,26 @@ def test_the_realistic_graph_learns_a_wheel_harmonic_and_cancels_it(repo, tmp_pa
     assert abs(m["harmonics_47hz_y_deg"] - 90.0) < 30  # its phase_y_deg
     # uncancelled the harmonic alone would leave 2 / sqrt(2) = 1.41 arcsec per axis
     assert m["sigma_x_arcsec"] < 1.1 and m["sigma_y_arcsec"] < 1.1
+
+
+def test_a_wheel_speed_report_carries_each_harmonic_over_continuously():
+    """From the ADCS's new speeds the model goes on from where it was: the same motion at
+    the report's time, the new frequency after it."""
+    h = BlockHarness(HarmonicEstimator, {"freqs_hz": [47.0, 83.0], "block_ms": 100.0})
+    h.block.h[:] = [[0.3 + 0.1j, -0.2j], [0.05, 0.4 - 0.3j]]  # as learnt so far (px)
+
+    def motion(freqs, t_s):
+        w = 2 * np.pi * np.asarray(freqs)
+        return (h.block.h * np.exp(1j * w * t_s)).real.sum(axis=1)
+
+    t0 = 123.456
+    before = motion([47.0, 83.0], t0)
+    h.feed("speeds", WheelSpeeds(t_us=int(t0 * 1e6), freqs_hz=np.array([47.5, 82.0])))
+    assert np.allclose(motion([47.5, 82.0], t0), before, atol=1e-9)
+    h.feed("speeds", WheelSpeeds(t_us=int(t0 * 1e6) + 1, freqs_hz=np.array([47.5])))
+    assert np.allclose(h.block.w / (2 * np.pi), [47.5, 82.0])  # a report of the wrong size
+    h.stop()
+    assert h.metrics["block_bad_speeds"] == 1
+    fixed = BlockHarness(HarmonicEstimator, {"freqs_hz": [47.0], "follow_speeds": False})
+    fixed.feed("speeds", WheelSpeeds(t_us=1_000, freqs_hz=np.array([50.0])))
+    assert np.allclose(fixed.block.w / (2 * np.pi), [47.0])

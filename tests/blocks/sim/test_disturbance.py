@@ -109,3 +109,29 @@ def test_random_components_keep_a_bounded_history_with_the_same_values():
         assert len(bounded.values) <= 4 * bounded.KEEP_S * 100 < len(everything.values)
         with pytest.raises(ValueError, match="older than the 60 s it keeps"):
             bounded.sample(np.array([10.0]))
+
+
+def test_a_wheel_whose_speed_drifts_keeps_its_phase_and_is_reported():
+    from ultrafine.blocks.sim.disturbance import Sine
+
+    steady, drifting = Sine(47.0, 2.0), Sine(47.0, 2.0, drift_hz_s=0.5)
+    t = np.linspace(0, 4, 40_001)
+    assert np.array_equal(steady.sample(t)[0], 2.0 * np.sin(2 * np.pi * 47.0 * t))
+    x = drifting.sample(t)[0]
+    # the phase is the integral of 47 + 0.5 t Hz: zero crossings 1 / (2 f(t)) apart
+    crossings = t[1:][np.diff(np.signbit(x)) != 0]
+    near_3s = np.diff(crossings[(crossings > 2.9) & (crossings < 3.1)]).mean()
+    assert near_3s == pytest.approx(1 / (2 * drifting.freq_hz(3.0)), rel=1e-3)
+    h = BlockHarness(PointingDisturbance, {"components": [
+        {"kind": "sine", "freq_hz": 0.01, "amplitude_x_arcsec": 15.0},  # not a wheel
+        {"kind": "sine", "freq_hz": 47.0, "amplitude_x_arcsec": 2.0, "wheel": True,
+         "drift_hz_s": 0.5},
+        {"kind": "sine", "freq_hz": 83.0, "amplitude_x_arcsec": 1.5, "wheel": True},
+    ]})  # fmt: skip
+    h.run_timers(until_us=2_000_000)
+    speeds = h.outputs["wheels"]
+    assert len(speeds) == 200  # one per drift message, 100 Hz
+    assert np.allclose(speeds[-1].freqs_hz, [47.0 + 0.5 * 1.99, 83.0])
+    plain = BlockHarness(PointingDisturbance, {"trajectory": "circle"})
+    plain.run_timers(until_us=100_000)
+    assert plain.outputs["wheels"] == []  # no wheels, no reports
