@@ -21,7 +21,7 @@ def test_the_real_drive_validates_without_opening_the_bus():
     done = _check("interface=socketcan", "channel=can0", "simulate_drive=false", "node_id=12",
                   "bitrate=1000000")  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert "ok (11 blocks" in done.stdout
+    assert "ok (12 blocks" in done.stdout
 
 
 def test_settings_that_cannot_work_are_named():

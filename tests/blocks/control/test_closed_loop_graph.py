@@ -63,8 +63,12 @@ def test_closed_loop_holds_the_image_and_reports(repo, tmp_path, graph):
 def test_the_can_graph_gives_the_metrics_of_the_direct_graph(repo, tmp_path):
     metrics = {}
     # the CAN graph's bus and node ids are vars: other ids than the defaults, on a channel
-    # of this test's own
-    can_sets = ["node_id=9", "master_id=3", f"channel=uf-graph-{tmp_path.name}"]
+    # of this test's own. The master cycles at 200 Hz, not the graph's 1 kHz: 1 kHz of master
+    # and simulated drive in one Python process wants a core to itself, and beside a busy
+    # one it slipped half its cycles (sigma 3.3 arcsec against 1.3 at 200 Hz, one busy loop
+    # beside, this 2-core machine); the test is of the CAN path, not of spare CPU
+    can_sets = ["node_id=9", "master_id=3", f"channel=uf-graph-{tmp_path.name}",
+                "stage.rate_hz=200"]  # fmt: skip
     for graph, sets in (("sim-closed-loop.yaml", []), ("sim-closed-loop-can.yaml", can_sets)):
         out = tmp_path / graph
         result = subprocess.run(
