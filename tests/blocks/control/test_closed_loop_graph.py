@@ -66,14 +66,18 @@ def test_the_can_graph_gives_the_metrics_of_the_direct_graph(repo, tmp_path):
     # of this test's own. The master cycles at 200 Hz, not the graph's 1 kHz: 1 kHz of master
     # and simulated drive in one Python process wants a core to itself, and beside a busy
     # one it slipped half its cycles (sigma 3.3 arcsec against 1.3 at 200 Hz, one busy loop
-    # beside, this 2-core machine); the test is of the CAN path, not of spare CPU
+    # beside, this 2-core machine); the test is of the CAN path, not of spare CPU. Scored
+    # from 4 s of 8: on a busy machine a real-time run's first seconds go to loading (the
+    # camera's first tick took seconds beside two busy loops, and a 5 s run scored from 2 s
+    # had no estimates at all)
     can_sets = ["node_id=9", "master_id=3", f"channel=uf-graph-{tmp_path.name}",
                 "stage.rate_hz=200"]  # fmt: skip
     for graph, sets in (("sim-closed-loop.yaml", []), ("sim-closed-loop-can.yaml", can_sets)):
         out = tmp_path / graph
         result = subprocess.run(
             CLI
-            + ["run", str(repo / "graphs" / graph), "--set", "duration_s=5"]
+            + ["run", str(repo / "graphs" / graph), "--set", "duration_s=8"]
+            + ["--set", "evaluation.settle_s=4"]
             + [arg for s in sets for arg in ("--set", s)]
             + ["--out", str(out), "--quiet"],
             capture_output=True,

@@ -86,7 +86,7 @@ def test_the_page_updates_live_shows_the_fault_banner_and_plays_the_recording(tm
     log = open(tmp_path / "run.log", "w")  # noqa: SIM115 - a pipe nobody reads could fill
     run = subprocess.Popen(
         CLI + ["run", str(REPO / "graphs/sim-closed-loop-monitor.yaml"), "--quiet",
-               "--set", "monitor_port=0", "--set", "stage.travel_um=80", "--duration", "12",
+               "--set", "monitor_port=0", "--set", "stage.travel_um=150", "--duration", "16",
                "--out", str(out), *record],
         stdout=subprocess.DEVNULL, stderr=log,
     )  # fmt: skip
@@ -100,6 +100,9 @@ def test_the_page_updates_live_shows_the_fault_banner_and_plays_the_recording(tm
             return s.get("health", {}).get("tracker_state") == "tracking" and s["t_s"] > 1.2
 
         wait_for(tracking, 10)
+        # the stage reaches its 150 um limit about 5 s into the circle: a page read on a busy
+        # machine, seconds after the tracking began, is still before it (80 um, at 2.8 s,
+        # was not: two busy loops beside the suite)
         first = page_state(tmp_path, url)
         assert first["mode"] == "live"
         assert int(first["frame-seq"]) >= 1 and int(first["plot-points"]) > 0
