@@ -30,6 +30,7 @@ __all__ = [
     "PAPER_TABLE5",
     "Cell",
     "Cells",
+    "farthest_from_one",
     "jitter_rms_arcsec",
     "open_loop_bound",
     "ratio",
@@ -69,6 +70,11 @@ class Cell:
     def ci(self, name: str) -> float | None:
         got = self.metrics.get(name)
         return None if got is None else got[1]
+
+    def worst(self, name: str) -> float | None:
+        """The largest per-seed value of ``name`` (None without one)."""
+        got = self.values.get(name)
+        return max(got) if got else None
 
     def text(self, name: str, digits: int = 3) -> str:
         """``mean ± ci`` (``mean`` for one run, ``-`` without a value)."""
@@ -170,4 +176,9 @@ def self_ratio(cell: Cell, axis: str) -> float | None:
     pairs = [(t, s) for t, s in zip(true, own, strict=False) if s > 0]
     if not pairs or len(true) != len(own):
         return None
-    return max((t / s for t, s in pairs), key=lambda r: max(r, 1 / r))
+    return farthest_from_one(t / s for t, s in pairs)
+
+
+def farthest_from_one(ratios: Iterable[float]) -> float:
+    """The ratio farthest from 1 either way (2 and 0.5 are as far)."""
+    return max(ratios, key=lambda r: max(r, 1 / r))

@@ -172,8 +172,8 @@ def _table4(cells: Cells, exp: str, title: str) -> list[str]:
 
 
 def _worst(cell, name: str) -> str:
-    v = cell.values.get(name)
-    return f"{max(v):.3g}" if v else "-"
+    v = cell.worst(name)
+    return "-" if v is None else f"{v:.3g}"
 
 
 def _self(cell, axis: str) -> str:

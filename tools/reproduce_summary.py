@@ -12,6 +12,7 @@ from ultrafine.tools.reproduce_cells import (
     PAPER_TABLE5,
     SELF_TOLERANCE,
     Cells,
+    farthest_from_one,
     jitter_rms_arcsec,
     open_loop_bound,
     self_ratio,
@@ -62,7 +63,7 @@ def summary(cells: Cells) -> list[str]:
         ]
         worst = [
             (
-                max(c.values.get(f"sigma_{axis}_arcsec") or [None]),
+                c.worst(f"sigma_{axis}_arcsec"),
                 PAPER_TABLE4[(c.point["trajectory"], axis, c.point["noise"])],
             )
             for c in cells.of(exp)
@@ -83,7 +84,7 @@ def summary(cells: Cells) -> list[str]:
     own = [r for r in own if r is not None]
     if own:
         held = sum(1 / SELF_TOLERANCE <= r <= SELF_TOLERANCE for r in own)
-        far = max(own, key=lambda r: max(r, 1 / r))
+        far = farthest_from_one(own)
         lines.append(
             f"- self-assessment (no ground truth) within {SELF_TOLERANCE}x of the true σ at "
             f"the worst seed: {held} of {len(own)} axis-cells (farthest: true / self {far:.2f})"
