@@ -30,13 +30,19 @@ from ultrafine.blocks.perception import event_kernels as k
 from ultrafine.blocks.perception import event_tick_kernels as tk
 from ultrafine.blocks.perception.event_map import CONFIRMED, PROBATION, StarMap
 from ultrafine.blocks.perception.event_rings import FreeRing, OnRing, pow2
-from ultrafine.blocks.perception.event_steps import MATCH_EVENTS, StepWatch
+from ultrafine.blocks.perception.event_steps import MATCH_EVENTS, StepWatch, VelocityHistory
 from ultrafine.blocks.sensor import SENSOR
 
 VALID_US = 100_000  # an estimate is valid while min_stars stars were seen this recently
 DROP_US = 20_000
 BIAS_EVENTS = 200  # the events a tick's innovation bias is judged on, at most
-GHOST_US = 150_000  # after a step, events nearer the old place are ignored this long
+GHOST_US = 400_000  # after a step, events nearer the old place are ignored this long
+SETTLE_US = 400_000  # ... and the field is taken to hold (unless the events say it moves)
+P11_MOVING = 1.0e3  # the velocity's variance (px/s)^2 of the hypothesis that it moves
+# a step's own events reach the filter for a tick or two before the step is found, and pull
+# its velocity along (10 px/s on a 6 px step, which then carried the estimate 0.7 px past
+# the new place): the restarted filter takes the velocity it had this long before
+PRE_STEP_US = 50_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,7 +97,7 @@ class TrackerCore:
         self.map = StarMap(s.width, s.height, s.gate_px)
         self.free = FreeRing()
         self.ons = OnRing()
-        self.kf = np.zeros(18)
+        self.kf = np.zeros(k.KF_SIZE)
         self.kf[k.TAU] = s.velocity_tau_ms / 1000
         self.kf[k.QS] = 1.0
         self.kf[k.GATE2], self.kf[k.MARGIN] = s.gate_px**2, s.edge_margin_px
@@ -115,6 +121,7 @@ class TrackerCore:
         # would look like a step; none is looked for then
         self.stage_moved = False
         self._zeros = np.zeros(0)
+        self._velocities = VelocityHistory()
 
     # -- the tick -----------------------------------------------------------------------
     def tick(self, x, y, p, t, t_end_us: int, shx=None, shy=None) -> TickResult:
@@ -158,6 +165,8 @@ class TrackerCore:
         seen, recent = tk.count_seen(m.star_state, m.star_tick, m.star_last, recent_us)
         valid = self.origin_t_us is not None and recent >= s.min_stars
         kf = self.kf
+        if not jumped:
+            self._velocities.add(t_end_us, kf[k.VX], kf[k.VY])
         return TickResult(t_end_us, bool(valid), kf[k.TX], kf[k.TY], kf[k.VX], kf[k.VY],
                           _cov4(kf), seen, m.used(), int(self.ctr[k.N_UPDATES]),
                           int(self.ctr[k.N_FREE]), jumped)  # fmt: skip
@@ -297,11 +306,23 @@ class TrackerCore:
             return False
         self.kf[k.GX], self.kf[k.GY] = self.kf[k.TX], self.kf[k.TY]
         self.kf[k.G_UNTIL] = t_us + GHOST_US
-        # the velocity is kept, and how well it is known: opened up, it took in the step's
-        # own late events and carried the estimate off by a pixel 50-300 ms later
-        v, p11 = self.kf[[k.VX, k.VY]].copy(), self.kf[k.P11]
+        v_now, p11 = self.kf[[k.VX, k.VY]].copy(), self.kf[k.P11]
         self._restart_filter(self._field_px() + jump.t, 1.0, t_us)
-        self.kf[k.VX], self.kf[k.VY], self.kf[k.P11] = v[0], v[1], p11
+        kf = self.kf
+        # two hypotheses while it settles (event_tick_kernels._compare): the field holds, at
+        # its velocity from before the step (how well it is known kept: opened up, the
+        # velocity took in the step's own late events and carried the estimate a pixel off
+        # 50-300 ms later), held; or it moves on (a slew the step only caught up with), at
+        # the velocity it has now, learnt afresh
+        kf[k.P11] = p11
+        kf[k.ALT : k.ALT + k.N_KF] = kf[: k.N_KF]
+        alt = kf[k.ALT : k.ALT + k.N_KF]
+        alt[k.VX], alt[k.VY], alt[k.P11] = v_now[0], v_now[1], max(p11, P11_MOVING)
+        alt[k.S_UNTIL] = alt[k.G_UNTIL] = 0.0
+        kf[k.VX : k.VY + 1] = self._velocities.before(t_us - PRE_STEP_US, v_now)
+        kf[k.S_UNTIL] = t_us + SETTLE_US
+        kf[k.A_SX : k.A_ALIVE] = 0.0
+        kf[k.A_TICKS], kf[k.A_ALIVE] = -1.0, 1.0
         self._clear_free()
         self.jumps += 1
         return True

@@ -23,7 +23,14 @@ PROBATION, CONFIRMED = 1, 2  # a map star's states (0: a free slot)
 # slots of the float state vector ``kf``: the filter's state (TX .. T_KF), its settings
 # (Q .. TAU) and, after a step, where the field was and until when its events are ignored
 TX, TY, VX, VY, P00, P01, P11, T_KF, Q, R, GATE2, MARGIN, R_RATE, QS, TAU = range(15)
-GX, GY, G_UNTIL = range(15, 18)
+GX, GY, G_UNTIL, S_UNTIL = range(15, 19)  # a step's old place; ignored, settling until
+N_KF = 19
+# while a step settles, a second filter tries the other hypothesis (the field moves on at
+# the velocity the step's tick left, learning it): kf[ALT:ALT + N_KF], the same layout, and
+# its innovations' sums this tick, both filters' scores over the settling, ticks, alive
+ALT = N_KF
+A_SX, A_SY, A_SN, A_SC1, A_SC2, A_TICKS, A_ALIVE = range(2 * N_KF, 2 * N_KF + 7)
+KF_SIZE = 2 * N_KF + 7
 # slots of the integer counters ``ctr``
 N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD, N_OUTSIDE = range(9)
 N_BIASED = 9  # ticks in a row whose innovations were biased (event_tick_kernels.adapt_q)
@@ -64,6 +71,7 @@ def process_events(
     The filter's translation is the field's own: an event's position less the stage's
     shift, ``(x - shx, y - shy)``, is where the field alone would have put it."""
     ring_mask = ring_t.shape[0] - 1  # a power of two
+    alt = kf[ALT : ALT + N_KF]
     e, e_end = np.int64(0), np.int64(-1)  # the epoch of the events, until e_end (no division)
     for i in range(xs.shape[0]):
         x, y, t = np.int64(xs[i]), np.int64(ys[i]), np.int64(ts[i])
@@ -126,10 +134,14 @@ def process_events(
                 if star_state[s] == 2:
                     if t < kf[G_UNTIL]:
                         # after a step the pixels a star left fire for a while yet: an
-                        # event nearer where it was than where it is now is not used
+                        # event nearer where it was than where it is now is not used, nor
+                        # one as far beyond (cutting one tail of the star's events would
+                        # pull the estimate past the step)
                         ex = fx - star_m[s, 0] - kf[GX]
                         ey = fy - star_m[s, 1] - kf[GY]
-                        if ex * ex + ey * ey < dx * dx + dy * dy:
+                        d2 = dx * dx + dy * dy
+                        mx, my = 2 * dx - ex, 2 * dy - ey
+                        if ex * ex + ey * ey < d2 or mx * mx + my * my < d2:
                             continue
                     ctr[N_ASSIGNED] += 1
                     sx, sy = star_m[s, 0] + kf[TX] + shx[i], star_m[s, 1] + kf[TY] + shy[i]
@@ -140,6 +152,14 @@ def process_events(
                         star_n[s] += 1
                         _update(kf, dx, dy)
                         ctr[N_UPDATES] += 1
+                        if kf[A_ALIVE] > 0:
+                            predict(alt, t)
+                            ax = fx - alt[TX] - star_m[s, 0]
+                            ay = fy - alt[TY] - star_m[s, 1]
+                            _update(alt, ax, ay)
+                            kf[A_SX] += ax
+                            kf[A_SY] += ay
+                            kf[A_SN] += 1
                 else:  # on probation: sums for its position and velocity (least squares)
                     st = (t - star_t0[s]) * 1e-6
                     star_sum[s, 0] += qx
@@ -202,6 +222,11 @@ def _update(kf, dx, dy):
     within its spread)."""
     s = kf[P00] + kf[R]
     k0, k1 = kf[P00] / s, kf[P01] / s
+    if kf[T_KF] < kf[S_UNTIL]:
+        # after a step the stars' new pixels fire for hundreds of ms, lopsided: they say
+        # where the field is, not how fast it moves, and the velocity kept from before the
+        # step holds
+        k1 = 0.0
     kf[TX] += k0 * dx
     kf[TY] += k0 * dy
     kf[VX] += k1 * dx

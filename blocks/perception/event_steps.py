@@ -172,3 +172,28 @@ class StepWatch:
     def watching(self) -> bool:
         """Whether a step may be under way (no new stars then)."""
         return bool(self.silent_us) or self._last_t_us <= self.burst_until_us
+
+
+class VelocityHistory:
+    """The filter's velocity at the end of each of the last ticks (a ring)."""
+
+    def __init__(self, keep: int = 64) -> None:
+        self.t_us = np.full(keep, np.iinfo(np.int64).min, np.int64)
+        self.v = np.zeros((keep, 2))
+        self.n = 0
+
+    def add(self, t_us: int, vx: float, vy: float) -> None:
+        i = self.n % self.t_us.size
+        self.t_us[i], self.v[i] = t_us, (vx, vy)
+        self.n += 1
+
+    def before(self, t_us: int, now: np.ndarray) -> np.ndarray:
+        """The newest velocity at or before ``t_us``; the oldest kept if none is that old,
+        ``now`` if none is kept."""
+        if not self.n:
+            return now.copy()
+        old = self.t_us <= t_us
+        if not old.any():
+            old = self.t_us == self.t_us[self.t_us > np.iinfo(np.int64).min].min()
+        i = np.flatnonzero(old)[np.argmax(self.t_us[old])]
+        return self.v[i].copy()

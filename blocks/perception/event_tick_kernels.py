@@ -19,6 +19,11 @@ from ultrafine.blocks.perception import event_map_kernels as mk
 from ultrafine.blocks.perception.event_kernels import expire_free, predict, process_events
 
 CONFIRMED = k.CONFIRMED
+SETTLE_TICKS = 3  # ticks a step settles before the hypotheses are compared
+# the field is taken to move on only where holding it leaves the events off by more than
+# half a pixel a tick: the freer hypothesis always fits the events it learns from better,
+# and a hold's jitter (0.2 px a tick at 1e-8) is no motion
+HELD_OFF_PX2 = 0.25
 
 
 @njit(cache=True, nogil=True)
@@ -50,6 +55,11 @@ def run_tick(
                        cand, spawn_min, on_x, on_y, on_t)  # fmt: skip
     adapt_q(kf, ctr, star_state, star_sum, q_top, bias_events)
     predict(kf, t_end_us)
+    if kf[k.A_ALIVE] > 0:
+        if kf[k.T_KF] >= kf[k.S_UNTIL]:
+            kf[k.A_ALIVE] = 0.0  # settled: the field held
+        else:
+            predict(kf[k.ALT : k.ALT + k.N_KF], t_end_us)
     expire_free(expire_before_us, ctr, grid, ring_cell, ring_dx, ring_dy, ring_t)
     return confirmed, probation
 
@@ -63,10 +73,9 @@ def adapt_q(kf, ctr, star_state, star_sum, q_top, bias_events):
     and one biased tick is not enough. Not after a step, while the field settles (its events
     are lopsided then, and the field holds). ``q_top``: the most, as a multiple of the floor."""
     n = ctr[k.N_UPDATES]
-    if kf[k.T_KF] < kf[k.G_UNTIL]:
-        kf[k.QS], ctr[k.N_BIASED] = 1.0, 0
-        return
+    settling = kf[k.T_KF] < kf[k.S_UNTIL]
     if n < 10:
+        kf[k.A_SX] = kf[k.A_SY] = kf[k.A_SN] = 0.0  # too few to judge on
         return
     dx = dy = 0.0
     for j in range(star_state.shape[0]):
@@ -76,11 +85,44 @@ def adapt_q(kf, ctr, star_state, star_sum, q_top, bias_events):
     # about chi-square(2) / 2 when unbiased; the events counted at most bias_events, so that
     # a long tick (more events) does not see a lag a short one would not
     z = (dx * dx + dy * dy) / (2 * n * kf[k.R]) * min(bias_events / n, 1.0)
+    if settling:
+        kf[k.QS], ctr[k.N_BIASED] = 1.0, 0
+        _compare(kf, dx / n, dy / n)
+        return
     ctr[k.N_BIASED] = ctr[k.N_BIASED] + 1 if z > 4.0 else 0
     if ctr[k.N_BIASED] >= 2:
         kf[k.QS] = min(kf[k.QS] * 4.0, q_top)
     elif z < 2.0:
         kf[k.QS] = max(kf[k.QS] / 2.0, 1.0)
+
+
+@njit(cache=True, nogil=True)
+def _compare(kf, mx, my):
+    """While a step settles: which hypothesis the tick's events favour, the field holding
+    at its velocity from before the step (the filter) or moving on at the velocity the
+    step's tick left (the second filter, ``kf[ALT:]``). Each scores the square of its mean
+    innovation per tick (the events of a tick share the platform's jitter: a tick is one
+    measurement, not a thousand); after SETTLE_TICKS the second wins if it scores less than
+    half, and then the filter takes its state and the settling ends."""
+    if kf[k.A_ALIVE] <= 0:
+        return
+    na = kf[k.A_SN]
+    if kf[k.A_TICKS] < 0:  # the restart's first tick: both still find the position
+        kf[k.A_TICKS] += 1
+    elif na > 0:
+        ax, ay = kf[k.A_SX] / na, kf[k.A_SY] / na
+        kf[k.A_SC1] += mx * mx + my * my
+        kf[k.A_SC2] += ax * ax + ay * ay
+        kf[k.A_TICKS] += 1
+    kf[k.A_SX] = kf[k.A_SY] = kf[k.A_SN] = 0.0
+    ticks = kf[k.A_TICKS]
+    held_off = kf[k.A_SC1] > HELD_OFF_PX2 * ticks  # the events leave the held field behind
+    if ticks >= SETTLE_TICKS and held_off and kf[k.A_SC2] < 0.5 * kf[k.A_SC1]:
+        alt = kf[k.ALT : k.ALT + k.N_KF]
+        for i in range(k.TAU + 1):
+            kf[i] = alt[i]
+        kf[k.S_UNTIL] = kf[k.T_KF]
+        kf[k.A_ALIVE] = 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -111,4 +153,3 @@ def drop_stars(t_us, silent_us, tx, ty, gate, width, height, star_state, star_m,
             star_state[j], star_anchor[j] = 0, False
             dropped += 1
     return dropped
-

@@ -280,3 +280,26 @@ def test_the_stage_motion_is_taken_out_of_the_events():
     err_blind, _ = errors(blind, image)
     # blind, the stage's moves look like steps (several taken) and the image is lost by pixels
     assert m_blind["block_jumps"] >= 2 and np.sqrt((err_blind**2).sum(axis=1).mean()) > 1.0
+
+
+def test_a_step_into_a_slew_is_followed_at_the_slews_speed():
+    rng = np.random.default_rng(5)
+    stars = sky(rng, 12)
+    step_us = 600_000
+
+    def step_then_slew(t):  # 8 px within 5 ms, then on at 60 px/s
+        t = np.asarray(t, dtype=float)
+        f = np.clip((t - step_us) / 5000, 0, 1)
+        on = np.clip(t - step_us - 5000, 0, None) / 1e6
+        return np.column_stack([8 * f + 60 * on, -4 * f - 30 * on])
+
+    states, _ = run(lambda a, b: events_of(rng, stars, step_then_slew, a, b), 150)
+    before = [s for s in states if s.valid and s.t_us < step_us]
+    offset = np.array([before[-1].x_px, before[-1].y_px])
+    after = [s for s in states if s.valid and s.t_us >= step_us + 150_000]
+    err = np.array([[s.x_px, s.y_px] for s in after]) - offset
+    err -= step_then_slew(np.array([s.t_us for s in after]))
+    # held at the velocity from before the step, the field would be left 9 px behind by
+    # the time the step settled (400 ms): the events show it moving on
+    assert np.abs(err).max() < 1.0
+    assert after[-1].vx_px_s == pytest.approx(60, abs=8)
