@@ -1,7 +1,9 @@
 # sim-closed-loop.yaml on perception v2: the event star tracker's estimate (its Kalman
 # filter updated by every event, the stage's own motion taken out of the events) drives
-# the PID. Better than the paper's chain at 1e-9 and 1e-8 on the line and the circle, worse
-# on the square, and it loses the field at 1e-7 on the 500 Hz flexure loop
+# the PID. Better than the paper's chain at 1e-9 and 1e-8 (the stepper at 10 Hz: every
+# Table 4 cell below the paper's at the worst of 5 seeds, `ultrafine reproduce`'s
+# closed_stepper10_v2), worse at 1e-7 (11-22 arcsec against the jitter's floor of 8.4),
+# and it loses the field at 1e-7 on the 500 Hz flexure loop
 # (docs/perception.md#in-the-closed-loop-the-stage-taken-out-of-the-events): not yet the
 # default. `ultrafine bench loop` times its chain.
 name: sim-closed-loop-v2
@@ -20,6 +22,9 @@ vars:
   window_ms: {default: 0.0, min: 0, doc: "the batcher's window (0: one loop period; longer: sliding windows, whose events the tracker takes once)"}
   dither_um: {default: 0.0, min: 0, doc: "radius of a circular stage dither that keeps a stabilised field visible (0: off)"}
   dither_hz: {default: 25.0, min: 0.1, doc: "dither frequency: a whole number of turns per window_ms"}
+  velocity_feedforward: {default: auto, min: 0, max: 2, doc: "fraction of the tracker's velocity the PID sends as the target's (auto: 1 on the stepper, 0.5 on the flexure)"}
+# velocity_feedforward left at auto follows from the stage (blocks/control/loop_plan.py)
+derive: ultrafine.blocks.control.loop_plan:v2_loop_vars
 blocks:
   - {name: pointing, type: PointingDisturbance, params: {trajectory: "${trajectory}", noise: "${noise}"}}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
@@ -27,10 +32,10 @@ blocks:
   # perception v2: the field's translation from each event (docs/perception.md); the
   # stage's reported position is taken out of the events, so the filter follows the sky
   - {name: tracker, type: EventStarTracker, params: {latency_ms: 35.0, origin_after_s: 0.5}}
-  # kp 0.7 and half the velocity fed forward: the stage's moves are seen through the
-  # sensor's lag (tens of ms); with full corrections (kp 1, all the velocity) loops of
-  # 10-50 Hz on the flexure stage ring (docs/control.md)
-  - {name: pid, type: PointingPid, params: {kp: 0.7, velocity_feedforward: 0.5, lead_ms: 0.0, dither_um: "${dither_um}", dither_hz: "${dither_hz}"}}
+  # kp 0.7: the stage's moves are seen through the sensor's lag (tens of ms); with full
+  # corrections (kp 1, all the velocity) loops of 10-50 Hz on the flexure stage ring
+  # (docs/control.md); the stepper takes all the velocity (loop_plan.py)
+  - {name: pid, type: PointingPid, params: {kp: 0.7, velocity_feedforward: "${velocity_feedforward}", lead_ms: 0.0, dither_um: "${dither_um}", dither_hz: "${dither_hz}"}}
   - {name: stage, type: SimulatedStage, params: {model: "${stage}"}}
   - {name: evaluation, type: ClosedLoopEvaluation}
 connections:

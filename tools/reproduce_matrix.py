@@ -123,6 +123,18 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             columns=RESIDUAL_ROWS,
         ),
         Experiment(
+            "closed_stepper10_v2",
+            "closed loop, stepper stage, 10 Hz, perception v2 (Table 4 beside)",
+            "sim-closed-loop-v2.yaml",
+            _grid(trajectory=traj, noise=(1e-8,) if q else TABLE4_NOISES),
+            n(5),
+            8.0 if q else 20.0,
+            base={"stage": "stepper", "loop_hz": 10.0},
+            keep=(circle_1e8,),
+            rows_file="residual.csv",
+            columns=RESIDUAL_ROWS,
+        ),
+        Experiment(
             "closed_flexure500",
             "closed loop, flexure stage, 500 Hz, 200 ms window, dither",
             "sim-closed-loop.yaml",

@@ -18,6 +18,7 @@ PRIOR_WALL_PER_GRAPH_S = {
     "open_10hz": 0.35,
     "open_hf": 0.5,
     "closed_stepper10": 0.6,
+    "closed_stepper10_v2": 0.3,
     "closed_flexure500": 4.0,
     "realistic": 2.8,
     "compute": 4.0,

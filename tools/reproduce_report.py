@@ -273,6 +273,12 @@ def render(cells: Cells, meta: dict[str, Any], out_dir: Path, prefix: str = "") 
     for exp, title in (
         ("closed_stepper10", "Stepper stage, 10 Hz: the paper's configuration"),
         (
+            "closed_stepper10_v2",
+            "Stepper stage, 10 Hz, on perception v2 (`sim-closed-loop-v2.yaml`: one loop "
+            "period of events, the stage taken out of the events, all the velocity fed "
+            "forward; no self-assessment block in this graph)",
+        ),
+        (
             "closed_flexure500",
             "Flexure stage, 500 Hz, 200 ms window, dither "
             "(beyond the paper; Table 4 beside for scale)",

@@ -51,6 +51,7 @@ def summary(cells: Cells) -> list[str]:
         )
     for exp, what in (
         ("closed_stepper10", "closed loop, stepper 10 Hz (the paper's setup)"),
+        ("closed_stepper10_v2", "closed loop, stepper 10 Hz on perception v2"),
         ("closed_flexure500", "closed loop, flexure 500 Hz"),
     ):
         pairs = [

@@ -11,6 +11,12 @@ work. docs/control.md ("Defaults by rate and stage") gives the measurements behi
   while the estimates find too few stars (a still sky makes no events at all). Fixed, it is
   on from DITHER_FROM_HZ: a loop that fast holds the field so still that its stars fire
   less (100 Hz on the flexure with a 100 ms window: 2.55 arcsec without, 1.25 with).
+* **Velocity feed-forward on perception v2** (``graphs/sim-closed-loop-v2.yaml``,
+  :func:`v2_loop_vars`): all of the tracker's velocity on the stepper, half on the flexure.
+  The flexure's moves reach the tracker through the sensor's lag and its own ringing: with
+  all of it fed forward its 10-50 Hz loops rang (6.3 arcsec at 50 Hz, square, seed 6); the
+  stepper did not ring at 5-500 Hz, and on the square its corners are followed the sooner
+  (10 Hz, 1e-9, seeds 1-5: 2.1 / 2.2 arcsec against 4.2 / 4.8 with half).
 * **The platform's jitter for the self-assessment** (``adcs_jitter_arcsec``): the simulated
   disturbance's specified jitter at ``noise``, per axis, as an ADCS's jitter specification
   or gyro would give it on orbit: a jitter redrawn every 10 ms is faster than the event
@@ -28,6 +34,7 @@ WINDOW_PERIODS = 2  # and at least this many loop periods
 DITHER_FROM_HZ = 50.0  # loops at least this fast dither
 DITHER_UM = 0.7  # 0.14 px at 4.86 um: 0.43 arcsec per axis of the residual
 MIN_WINDOW_MS = 10.0  # shorter, the paper's detector found no stars (2 ms: none; 10 ms: ok)
+VELOCITY_FEEDFORWARD = {"stepper": 1.0, "flexure": 0.5}  # perception v2's PID, by stage
 
 
 def window_ms(loop_hz: float) -> float:
@@ -58,6 +65,15 @@ def closed_loop_vars(v: dict) -> Derived:
               "adcs_jitter_arcsec": _given("adcs_jitter_arcsec", v.get("adcs_jitter_arcsec"),
                                            jitter)}  # fmt: skip
     return Derived(values, warnings)
+
+
+def v2_loop_vars(v: dict) -> Derived:
+    """``velocity_feedforward`` of perception v2's closed loop from ``stage``, where left at
+    auto; the stage's warnings."""
+    stage = v["stage"]
+    ff = _given("velocity_feedforward", v.get("velocity_feedforward"),
+                VELOCITY_FEEDFORWARD[stage])  # fmt: skip
+    return Derived({"velocity_feedforward": ff}, stage_warnings(stage, float(v["loop_hz"])))
 
 
 def stage_warnings(stage: str, loop_hz: float) -> list[str]:

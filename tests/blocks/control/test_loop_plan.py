@@ -8,6 +8,7 @@ from ultrafine.blocks.control.loop_plan import (
     MIN_WINDOW_MS,
     WINDOW_MS,
     closed_loop_vars,
+    v2_loop_vars,
 )
 from ultrafine.runtime.loading.derive import AUTO
 
@@ -70,3 +71,13 @@ def test_the_platforms_jitter_for_the_self_assessment_follows_the_noise_level():
     given = closed_loop_vars({"loop_hz": 10, "stage": "stepper", **AUTOS, "noise": 1e-8,
                               "adcs_jitter_arcsec": 0.0})  # fmt: skip
     assert given.values["adcs_jitter_arcsec"] == 0.0  # the sensor's own view only
+
+
+def test_v2_feeds_all_the_velocity_forward_on_the_stepper_and_half_on_the_flexure():
+    base = {"loop_hz": 10.0, "velocity_feedforward": AUTO}
+    assert v2_loop_vars({**base, "stage": "stepper"}).values["velocity_feedforward"] == 1.0
+    assert v2_loop_vars({**base, "stage": "flexure"}).values["velocity_feedforward"] == 0.5
+    given = v2_loop_vars({**base, "stage": "flexure", "velocity_feedforward": 0.8})
+    assert given.values["velocity_feedforward"] == 0.8
+    fast = v2_loop_vars({**base, "stage": "flexure", "loop_hz": 1000.0})
+    assert any("resonance" in w for w in fast.warnings)
