@@ -26,7 +26,9 @@ STEPPER10 = {"stage": "stepper", "loop_hz": 10.0, "window_ms": 0.0, "dither_um":
 FLEXURE_FAST = {"stage": "flexure", "window_ms": 200.0, "dither_um": 0.7, "dither_hz": 5.0,
                 "dither_adaptive": False}  # fmt: skip
 DEFAULT_RATES_HZ = (5.0, 10.0, 50.0, 100.0, 500.0, 1000.0)
-FLEXURE500 = {**FLEXURE_FAST, "loop_hz": 500.0}
+# issue 17: the flexure at 500 Hz with the graph's defaults (window, adaptive dither and
+# its rate derived from the rate and the stage: blocks/control/loop_plan.py)
+FLEXURE500 = {"stage": "flexure", "loop_hz": 500.0}
 TRAJECTORY_ROWS = ("t_us", "est_x_px", "est_y_px", "true_x_px", "true_y_px")
 RESIDUAL_ROWS = ("t_us", "err_x_arcsec", "err_y_arcsec")
 # boresights (ra, dec) for the stars-in-view sweep: sparse and rich parts of the sky
@@ -136,7 +138,7 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
         ),
         Experiment(
             "closed_flexure500",
-            "closed loop, flexure stage, 500 Hz, 200 ms window, dither",
+            "closed loop, flexure stage, 500 Hz, the graph's defaults",
             "sim-closed-loop.yaml",
             ({"trajectory": "circle", "noise": 1e-8},)
             if q

@@ -280,7 +280,7 @@ def render(cells: Cells, meta: dict[str, Any], out_dir: Path, prefix: str = "") 
         ),
         (
             "closed_flexure500",
-            "Flexure stage, 500 Hz, 200 ms window, dither "
+            "Flexure stage, 500 Hz, the graph's defaults: 200 ms window, adaptive dither "
             "(beyond the paper; Table 4 beside for scale)",
         ),
     ):
