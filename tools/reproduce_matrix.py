@@ -77,6 +77,13 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
     def n(full: int) -> int:
         return 1 if q else (seeds or full)
 
+    def table4(key: str, title: str, graph: str, base: dict[str, Any]) -> Experiment:
+        """A closed loop over Table 4's cells, 5 seeds (issue 17: means and the worst)."""
+        return Experiment(key, title, graph,
+                          _grid(trajectory=traj, noise=(1e-8,) if q else TABLE4_NOISES),
+                          n(5), 8.0 if q else 20.0, base=base, keep=(circle_1e8,),
+                          rows_file="residual.csv", columns=RESIDUAL_ROWS)  # fmt: skip
+
     traj = TRAJECTORIES
     circle_1e8 = {"trajectory": "circle", "noise": 1e-8}
     return [
@@ -112,30 +119,11 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             base={"noise": 1e-8},
             seed0=11,
         ),
-        Experiment(
-            "closed_stepper10",
-            "closed loop, stepper stage, 10 Hz (paper Table 4, Fig. 12)",
-            "sim-closed-loop.yaml",
-            _grid(trajectory=traj, noise=(1e-8,) if q else TABLE4_NOISES),
-            n(5),  # issue 17: means and the worst of 5 seeds
-            8.0 if q else 20.0,
-            base=STEPPER10,
-            keep=(circle_1e8,),
-            rows_file="residual.csv",
-            columns=RESIDUAL_ROWS,
-        ),
-        Experiment(
-            "closed_stepper10_v2",
-            "closed loop, stepper stage, 10 Hz, perception v2 (Table 4 beside)",
-            "sim-closed-loop-v2.yaml",
-            _grid(trajectory=traj, noise=(1e-8,) if q else TABLE4_NOISES),
-            n(5),
-            8.0 if q else 20.0,
-            base={"stage": "stepper", "loop_hz": 10.0},
-            keep=(circle_1e8,),
-            rows_file="residual.csv",
-            columns=RESIDUAL_ROWS,
-        ),
+        table4("closed_stepper10", "closed loop, stepper stage, 10 Hz (paper Table 4, Fig. 12)",
+               "sim-closed-loop.yaml", STEPPER10),  # fmt: skip
+        table4("closed_stepper10_v2", "closed loop, stepper stage, 10 Hz, perception v2 "
+               "(Table 4 beside)", "sim-closed-loop-v2.yaml", {"stage": "stepper",
+               "loop_hz": 10.0}),  # fmt: skip
         Experiment(
             "closed_flexure500",
             "closed loop, flexure stage, 500 Hz, the graph's defaults",
