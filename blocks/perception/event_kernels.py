@@ -29,7 +29,7 @@ N_KF = 19
 # the velocity the step's tick left, learning it): kf[ALT:ALT + N_KF], the same layout, and
 # its innovations' sums this tick, both filters' scores over the settling, ticks, alive
 ALT = N_KF
-A_SX, A_SY, A_SN, A_SC1, A_SC2, A_TICKS, A_ALIVE = range(2 * N_KF, 2 * N_KF + 7)
+A_SX, A_SY, A_SN, A_SC1, A_SC2, A_TICKS, A_ALIVE = range(2 * N_KF, 2 * N_KF + 7)  # alive 1, won -1
 KF_SIZE = 2 * N_KF + 7
 # slots of the integer counters ``ctr``
 N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD, N_OUTSIDE = range(9)
@@ -222,10 +222,10 @@ def _update(kf, dx, dy):
     within its spread)."""
     s = kf[P00] + kf[R]
     k0, k1 = kf[P00] / s, kf[P01] / s
-    if kf[T_KF] < kf[S_UNTIL]:
+    if kf[T_KF] < kf[S_UNTIL] and kf[A_ALIVE] >= 0:
         # after a step the stars' new pixels fire for hundreds of ms, lopsided: they say
         # where the field is, not how fast it moves, and the velocity kept from before the
-        # step holds
+        # step holds (unless the moving hypothesis won: A_ALIVE < 0)
         k1 = 0.0
     kf[TX] += k0 * dx
     kf[TY] += k0 * dy

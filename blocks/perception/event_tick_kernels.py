@@ -103,7 +103,9 @@ def _compare(kf, mx, my):
     step's tick left (the second filter, ``kf[ALT:]``). Each scores the square of its mean
     innovation per tick (the events of a tick share the platform's jitter: a tick is one
     measurement, not a thousand); after SETTLE_TICKS the second wins if it scores less than
-    half, and then the filter takes its state and the settling ends."""
+    half, and then the filter takes its state and learns the velocity; the process noise
+    stays held until the settling ends (raised on the hold's lopsided ticks, it swung the
+    velocity by 30 px/s for 300 ms after steps-s4's step at 5.61 s)."""
     if kf[k.A_ALIVE] <= 0:
         return
     na = kf[k.A_SN]
@@ -121,8 +123,7 @@ def _compare(kf, mx, my):
         alt = kf[k.ALT : k.ALT + k.N_KF]
         for i in range(k.TAU + 1):
             kf[i] = alt[i]
-        kf[k.S_UNTIL] = kf[k.T_KF]
-        kf[k.A_ALIVE] = 0.0
+        kf[k.A_ALIVE] = -1.0
 
 
 @njit(cache=True, nogil=True)
