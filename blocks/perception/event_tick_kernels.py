@@ -76,6 +76,8 @@ def adapt_q(kf, ctr, star_state, star_sum, q_top, bias_events):
     settling = kf[k.T_KF] < kf[k.S_UNTIL]
     if n < 10:
         kf[k.A_SX] = kf[k.A_SY] = kf[k.A_SN] = 0.0  # too few to judge on
+        if settling:
+            kf[k.QS], ctr[k.N_BIASED] = 1.0, 0
         return
     dx = dy = 0.0
     for j in range(star_state.shape[0]):
