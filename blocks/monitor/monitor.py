@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from collections import deque
 from itertools import islice
@@ -90,7 +91,10 @@ class Monitor(Block):
         self.source = LiveSource()
         self.server = MonitorServer(self.source, page_html(), address=self.address, port=self.port)
         url = self.server.start()  # MonitorServerError: the run stops, naming the address
-        (self.run_dir / "monitor_url.txt").write_text(url + "\n")
+        # written whole, then renamed: a reader polling for the file never sees it empty
+        tmp = self.run_dir / "monitor_url.txt.tmp"
+        tmp.write_text(url + "\n")
+        os.replace(tmp, self.run_dir / "monitor_url.txt")
         print(f"ultrafine: monitor at {url}", file=sys.stderr, flush=True)
 
     def _take(self, name: str, now_us: int, gap_us: int = 0) -> None:

@@ -28,7 +28,7 @@ from ultrafine.runtime.recording.read import read_messages
 from ultrafine.runtime.wire import decode
 
 pytestmark = pytest.mark.slow
-LONG_S, FOREIGN_UM = 300.0, 450.0  # graph time asked for (the run is stopped); travel +-500 um
+LONG_S, FOREIGN_UM = 300.0, 490.0  # graph time asked for (the run is stopped); travel +-500 um
 
 #: Publishes far-off stage commands (t_us in the future: never stale) from two sessions.
 INTRUDER = """
@@ -132,6 +132,10 @@ def test_foreign_sessions_cannot_drive_the_stage_over_tls(hosts, repo, tmp_path)
     received = run["links"].get("pid.command @ stage", {}).get("received", 0)  # on the key
     reach = max(abs(s.x_um) for s in states)
     asked = max(abs(c.x_um) for c in cmds)  # the PID's farthest target
+    # the foreign commands ask for FOREIGN_UM on both axes; the circle's own path, 207 um in
+    # radius from the origin, has both that far out at most 207 um (its x alone reaches
+    # 415 um after half a lap, 22 s: a slow machine's run gets there)
+    both = max(min(abs(s.x_um), abs(s.y_um)) for s in states)
     print(f"\nTLS + ACL: {len(cmds)} PID commands, stage edge {edge}, stage reach {reach:.1f} um "
           f"(PID's farthest {asked:.1f} um), "
           f"foreign sessions {seen}")  # fmt: skip
@@ -143,4 +147,5 @@ def test_foreign_sessions_cannot_drive_the_stage_over_tls(hosts, repo, tmp_path)
     assert edge["delivered"] > 0
     assert taken <= len(cmds), f"the stage's input took {taken} commands, the PID sent {len(cmds)}"
     assert received <= len(cmds), f"the stage's process got {received}, the PID sent {len(cmds)}"
-    assert reach < min(asked + 25.0, FOREIGN_UM / 2), f"the stage went to {reach:.1f} um"
+    assert reach < asked + 25.0, f"the stage went to {reach:.1f} um"
+    assert both < FOREIGN_UM / 2, f"the stage went to {both:.1f} um on both axes"
