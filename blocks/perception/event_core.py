@@ -318,9 +318,9 @@ class TrackerCore:
         kf[k.ALT : k.ALT + k.N_KF] = kf[: k.N_KF]
         alt = kf[k.ALT : k.ALT + k.N_KF]
         alt[k.VX], alt[k.VY], alt[k.P11] = v_now[0], v_now[1], max(p11, P11_MOVING)
-        alt[k.S_UNTIL] = alt[k.G_UNTIL] = 0.0
+        alt[k.V_UNTIL] = 0.0  # its velocity is learnt
         kf[k.VX : k.VY + 1] = self._velocities.before(t_us - PRE_STEP_US, v_now)
-        kf[k.S_UNTIL] = t_us + SETTLE_US
+        kf[k.S_UNTIL] = kf[k.V_UNTIL] = t_us + SETTLE_US
         kf[k.A_SX : k.A_ALIVE] = 0.0
         kf[k.A_TICKS], kf[k.A_ALIVE] = -1.0, 1.0
         self._clear_free()

@@ -23,13 +23,15 @@ PROBATION, CONFIRMED = 1, 2  # a map star's states (0: a free slot)
 # slots of the float state vector ``kf``: the filter's state (TX .. T_KF), its settings
 # (Q .. TAU) and, after a step, where the field was and until when its events are ignored
 TX, TY, VX, VY, P00, P01, P11, T_KF, Q, R, GATE2, MARGIN, R_RATE, QS, TAU = range(15)
-GX, GY, G_UNTIL, S_UNTIL = range(15, 19)  # a step's old place; ignored, settling until
-N_KF = 19
+# a step's old place, ignored until G_UNTIL; its process noise held until S_UNTIL, its
+# velocity until V_UNTIL (sooner if the moving hypothesis wins)
+GX, GY, G_UNTIL, S_UNTIL, V_UNTIL = range(15, 20)
+N_KF = 20
 # while a step settles, a second filter tries the other hypothesis (the field moves on at
 # the velocity the step's tick left, learning it): kf[ALT:ALT + N_KF], the same layout, and
 # its innovations' sums this tick, both filters' scores over the settling, ticks, alive
 ALT = N_KF
-A_SX, A_SY, A_SN, A_SC1, A_SC2, A_TICKS, A_ALIVE = range(2 * N_KF, 2 * N_KF + 7)  # alive 1, won -1
+A_SX, A_SY, A_SN, A_SC1, A_SC2, A_TICKS, A_ALIVE = range(2 * N_KF, 2 * N_KF + 7)
 KF_SIZE = 2 * N_KF + 7
 # slots of the integer counters ``ctr``
 N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD, N_OUTSIDE = range(9)
@@ -222,10 +224,10 @@ def _update(kf, dx, dy):
     within its spread)."""
     s = kf[P00] + kf[R]
     k0, k1 = kf[P00] / s, kf[P01] / s
-    if kf[T_KF] < kf[S_UNTIL] and kf[A_ALIVE] >= 0:
+    if kf[T_KF] < kf[V_UNTIL]:
         # after a step the stars' new pixels fire for hundreds of ms, lopsided: they say
         # where the field is, not how fast it moves, and the velocity kept from before the
-        # step holds (unless the moving hypothesis won: A_ALIVE < 0)
+        # step holds
         k1 = 0.0
     kf[TX] += k0 * dx
     kf[TY] += k0 * dy

@@ -125,7 +125,8 @@ def _compare(kf, mx, my):
         alt = kf[k.ALT : k.ALT + k.N_KF]
         for i in range(k.TAU + 1):
             kf[i] = alt[i]
-        kf[k.A_ALIVE] = -1.0
+        kf[k.V_UNTIL] = kf[k.T_KF]
+        kf[k.A_ALIVE] = 0.0
 
 
 @njit(cache=True, nogil=True)
