@@ -18,6 +18,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ultrafine.blocks.perception.prefetch import prefetch
+
 CELL_PX = 4  # the grids' cell: a star's core fits in 3 x 3 cells
 PROBATION, CONFIRMED = 1, 2  # a map star's states (0: a free slot)
 # slots of the float state vector ``kf``: the filter's state (TX .. T_KF), its settings
@@ -36,6 +38,10 @@ KF_SIZE = 2 * N_KF + 7
 # slots of the integer counters ``ctr``
 N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD, N_OUTSIDE = range(9)
 N_BIASED = 9  # ticks in a row whose innovations were biased (event_tick_kernels.adapt_q)
+# events ahead whose table entries are prefetched: the tables are touched at random pixels
+# and fall out of the cache between ticks; far enough ahead to cover a miss, near enough
+# that the translation the cells are found with is still the one they will be looked up at
+AHEAD = 12
 _NB_DX = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
 _NB_DY = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
 
@@ -75,7 +81,17 @@ def process_events(
     ring_mask = ring_t.shape[0] - 1  # a power of two
     alt = kf[ALT : ALT + N_KF]
     e, e_end = np.int64(0), np.int64(-1)  # the epoch of the events, until e_end (no division)
-    for i in range(xs.shape[0]):
+    n = xs.shape[0]
+    for i in range(n):
+        if i + AHEAD < n:
+            a = i + AHEAD
+            ax, ay = np.int64(xs[a]), np.int64(ys[a])
+            prefetch(hot, ay * width + ax)
+            acx = math.floor((ax - shx[a] - kf[TX]) / CELL_PX)
+            acy = math.floor((ay - shy[a] - kf[TY]) / CELL_PX)
+            acell = (acx & grid_mask_x) + (acy & grid_mask_y) * grid_w
+            prefetch(star_cell, acell)
+            prefetch(grid, acell)
         x, y, t = np.int64(xs[i]), np.int64(ys[i]), np.int64(ts[i])
         if x >= width or y >= height:  # off the sensor the stream declares: counted only
             ctr[N_OUTSIDE] += 1
@@ -250,6 +266,8 @@ def expire_free(before_us, ctr, grid, ring_cell, ring_dx, ring_dy, ring_t):
         j = tail & ring_mask
         if ring_t[j] >= before_us:
             break
+        if tail + AHEAD < head:
+            prefetch(grid, ring_cell[(tail + AHEAD) & ring_mask])
         c = ring_cell[j]
         grid[c, 0] -= 1.0
         grid[c, 1] -= ring_dx[j]
@@ -271,10 +289,21 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
     inv_bin = 1.0 / bin_px  # exact for the power-of-two bins used: the same bins as dividing
     r2 = radius_px * radius_px
     here = 0
+    # the stars by column: an event pairs only with the stars within search_px of its own
+    # column (a third of them on a 1280-wide sensor), found without testing the others
+    order = np.argsort(sx)
+    col = sx[order]
+    ns = col.shape[0]
     for i in range(ex.shape[0]):
-        for j in range(sx.shape[0]):
+        lo = np.searchsorted(col, ex[i] - search_px, side="right")
+        for jj in range(lo, ns):
+            j = order[jj]
             dx, dy = ex[i] - sx[j], ey[i] - sy[j]
-            if -search_px <= dx < search_px and -search_px <= dy < search_px:
+            if dx >= search_px:  # (only at the boundary, by rounding)
+                continue
+            if dx < -search_px:  # and all further stars
+                break
+            if -search_px <= dy < search_px:
                 bx = min(int((dx + search_px) * inv_bin), nb - 1)
                 by = min(int((dy + search_px) * inv_bin), nb - 1)
                 hist[by, bx] += 1
