@@ -130,9 +130,9 @@ class Batcher(Block):
         if self._hi + n > self._store.size:
             live = self._buf
             store = np.empty(max(2 * (live.size + n), 4096), EVENT_DTYPE)
-            store[: live.size] = live
+            _copy_records(store[: live.size], live)
             self._store, self._lo, self._hi = store, 0, live.size
-        self._store[self._hi : self._hi + n] = ev
+        _copy_records(self._store[self._hi : self._hi + n], ev)
         self._hi += n
 
     def _emit_window(self, t_us: int) -> None:
@@ -168,6 +168,15 @@ class Batcher(Block):
     def stop(self) -> None:
         self.metric(f"{self.name}_late_events", self.late)
         self.metric(f"{self.name}_duplicate_events", self.duplicates)
+
+
+def _copy_records(dst: np.ndarray, src: np.ndarray) -> None:
+    """``dst[:] = src`` for event records: as bytes where both are contiguous (numpy copies
+    packed, unaligned records field by field: 7x slower for a 10 ms window's 800)."""
+    if src.dtype == dst.dtype and src.flags.c_contiguous and dst.flags.c_contiguous:
+        dst.view(np.uint8)[:] = src.view(np.uint8)
+    else:
+        dst[:] = src
 
 
 def _duplicates(ev: np.ndarray) -> np.ndarray | None:

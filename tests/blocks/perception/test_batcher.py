@@ -115,3 +115,15 @@ def test_the_compiled_packet_check_agrees_with_numpy(monkeypatch):
     compiled, numpy_path = windows(batcher_module.packet_drops), windows(None)
     assert compiled == numpy_path
     assert compiled[1]["block_late_events"] > 0 and compiled[1]["block_duplicate_events"] > 0
+
+
+def test_strided_and_contiguous_packets_give_the_same_windows():
+    # records are copied as bytes where both sides are contiguous, field by field where not
+    ts = np.arange(0, 40_000, 500)
+    ev = events(np.arange(ts.size) % 50, np.arange(ts.size) % 7, ts, np.arange(ts.size) % 2)
+    got = []
+    for view in (ev[::2].copy(), ev[::2]):
+        h = BlockHarness(Batcher, {"window_ms": 10.0})
+        h.feed("packets", packet(view, 0, 40_000))
+        got.append([b.events.tolist() for b in h.outputs["events"]])
+    assert got[0] == got[1] and sum(len(w) for w in got[0]) == ts.size // 2
