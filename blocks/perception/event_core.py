@@ -147,8 +147,8 @@ class TrackerCore:
         confirmed, probation = tk.run_tick(
             x, y, p, t, t_end_us, t_end_us - memory_us, s.width, s.height, not flash,
             shx, shy, self.hot, self.epoch_us, self.hot_min, s.hot_ratio, self.kf, self.ctr,
-            *m.loop_arrays(), *self.free.arrays(), m.cand, spawn_min, self.ons.x, self.ons.y,
-            self.ons.t, self._q_top, BIAS_EVENTS)  # fmt: skip
+            *m.loop_arrays(), *self.free.arrays(), m.cand, m.cand_mark, spawn_min, self.ons.x,
+            self.ons.y, self.ons.t, self._q_top, BIAS_EVENTS)  # fmt: skip
         in_ring = int(self.ctr[k.FREE_HEAD] - self.ctr[k.FREE_TAIL])
         self.free_rate = in_ring / memory_us
         jumped = False

@@ -72,7 +72,7 @@ def process_events(
     star_cell, star_m, star_state, star_sum, star_n, star_last, star_tick, star_t0,  # the map
     grid, grid_mask_x, grid_mask_y, grid_w,  # free events, map coordinates
     ring_cell, ring_dx, ring_dy, ring_x, ring_y, ring_p, ring_t,  # free events, time order
-    cand, spawn_min,  # cells where a star may be born
+    cand, cand_mark, spawn_min,  # cells where a star may be born (each once a tick)
     on_x, on_y, on_t,  # the newest ON events, all of them (a ring that overwrites)
 ):  # fmt: skip
     """Process the events (in time order); ``update`` False (a flash) only counts them.
@@ -199,7 +199,8 @@ def process_events(
         ring_cell[j], ring_dx[j], ring_dy[j] = cell, ox, oy
         ring_x[j], ring_y[j], ring_p[j], ring_t[j] = round(fx), round(fy), ps[i], t
         ctr[FREE_HEAD] = head + 1
-        if grid[cell, 0] * 9 >= spawn_min and ctr[N_CAND] < cand.shape[0]:
+        room = ctr[N_CAND] < cand.shape[0]
+        if grid[cell, 0] * 9 >= spawn_min and room and not cand_mark[cell]:
             total = 0.0
             for ddy in range(-1, 2):
                 for ddx in range(-1, 2):
@@ -208,6 +209,7 @@ def process_events(
             if total >= spawn_min:
                 k = ctr[N_CAND]
                 cand[k, 0], cand[k, 1] = cx, cy
+                cand_mark[cell] = True
                 ctr[N_CAND] = k + 1
 
 

@@ -46,6 +46,8 @@ class StarMap:
         self.star_anchor = np.zeros(MAX_STARS, bool)  # one of the origin's stars
         self.star_marked = np.zeros((MAX_STARS, 2))  # where its cells were marked
         self.cand = np.zeros((512, 2), np.int64)  # cells where a star may be born
+        self.cand_mark = np.zeros(gw * gh, np.bool_)  # ... listed in cand this tick
+        self._births = np.zeros((16, 2))  # the most stars born in a tick, where
 
     def loop_arrays(self) -> tuple:
         """The arrays in the order the compiled loop takes them."""
@@ -68,12 +70,14 @@ class StarMap:
         Returns how many."""
         if n_cand == 0 or room <= 0:
             return 0
-        out = np.zeros((min(room, 16), 2))
+        out = self._births[: min(room, self._births.shape[0])]
         sep2 = (2 * self.gate_px + k.CELL_PX) ** 2
         born = mk.choose_births(self.cand, n_cand, self.grid, self.mask_x, self.mask_y,
                                self.grid_w, self.star_m, self.star_state, *to_sensor,
                                self.width, self.height, margin_px, sep2, background,
                                out)  # fmt: skip
+        if born == 0:
+            return 0
         for j, (mx, my) in zip(np.flatnonzero(self.star_state == 0), out[:born], strict=False):
             self.star_state[j], self.star_m[j] = PROBATION, (mx, my)
             self.star_sum[j], self.star_n[j], self.star_last[j] = 0.0, 0, t_us

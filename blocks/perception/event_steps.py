@@ -20,7 +20,8 @@ import numpy as np
 from ultrafine.blocks.perception import event_kernels as k
 
 MATCH_EVENTS = 2000  # a step is matched on the newest events, at most this many,
-MATCH_STARS = 30  # against at most this many stars (those with the most events)
+MATCH_STARS = 15  # against at most this many stars (those with the most events: the same
+# steps found on the scenarios as with 30, at half the cost)
 MATCH_BIN_PX = 2.0  # the translation votes' bins
 BURST_US = 40_000  # after a burst, look for a step this long (it may not be over)
 SILENT_EVERY_US = 50_000  # while the stars stay silent, look this often

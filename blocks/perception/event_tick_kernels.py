@@ -33,10 +33,12 @@ def run_tick(
     star_cell, star_m, star_state, star_sum, star_n, star_last, star_tick, star_t0,
     grid, grid_mask_x, grid_mask_y, grid_w,
     ring_cell, ring_dx, ring_dy, ring_x, ring_y, ring_p, ring_t,
-    cand, spawn_min, on_x, on_y, on_t, q_top, bias_events,
+    cand, cand_mark, spawn_min, on_x, on_y, on_t, q_top, bias_events,
 ):  # fmt: skip
     """A tick's events, then the filter's upkeep (see the module's docstring). Returns the
     map's confirmed stars and stars on probation."""
+    for i in range(ctr[k.N_CAND]):  # last tick's candidate cells may be candidates again
+        cand_mark[(cand[i, 0] & grid_mask_x) + (cand[i, 1] & grid_mask_y) * grid_w] = False
     ctr[k.N_ASSIGNED] = ctr[k.N_FREE] = ctr[k.N_CAND] = ctr[k.N_UPDATES] = 0
     confirmed = probation = 0
     for j in range(star_state.shape[0]):  # what each tick counts afresh
@@ -52,7 +54,7 @@ def run_tick(
                        hot_min, hot_ratio, kf, ctr, star_cell, star_m, star_state, star_sum,
                        star_n, star_last, star_tick, star_t0, grid, grid_mask_x, grid_mask_y,
                        grid_w, ring_cell, ring_dx, ring_dy, ring_x, ring_y, ring_p, ring_t,
-                       cand, spawn_min, on_x, on_y, on_t)  # fmt: skip
+                       cand, cand_mark, spawn_min, on_x, on_y, on_t)  # fmt: skip
     adapt_q(kf, ctr, star_state, star_sum, q_top, bias_events)
     predict(kf, t_end_us)
     if kf[k.A_ALIVE] > 0:
