@@ -43,6 +43,9 @@ P11_MOVING = 1.0e3  # the velocity's variance (px/s)^2 of the hypothesis that it
 # its velocity along (10 px/s on a 6 px step, which then carried the estimate 0.7 px past
 # the new place): the restarted filter takes the velocity it had this long before
 PRE_STEP_US = 50_000
+# after the stars fall silent in dense background noise, a step is matched on the events
+# in patches this many standard deviations above the noise's
+DENSE_SIGMA = 3.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -294,7 +297,7 @@ class TrackerCore:
         if back_us == 0:
             x, y = self.ons.since(self.ctr, t_us - 10_000, MATCH_EVENTS)
         else:
-            x, y = self.free.since(self.ctr, t_us - back_us, on_only=True, most=MATCH_EVENTS)
+            x, y = self._silent_events(t_us - back_us)
         if x.size < 8:
             return False
         idx = np.flatnonzero(self.map.star_state == CONFIRMED)
@@ -326,6 +329,21 @@ class TrackerCore:
         self._clear_free()
         self.jumps += 1
         return True
+
+    def _silent_events(self, since_us: int) -> tuple[np.ndarray, np.ndarray]:
+        """The free ON events to match a step on after the stars fell silent at
+        ``since_us``. All of them where there are few; where background noise fills the
+        stretch (MATCH_EVENTS of them would be a few ms of noise alone), only those in
+        patches that stand out of it: where the stars' events land after a step."""
+        x, y = self.free.since(self.ctr, since_us, on_only=True, most=MATCH_EVENTS)
+        if x.size < MATCH_EVENTS:
+            return x, y
+        m = self.map
+        bg = 9 * self.free_rate * self.s.memory_ms * 1000 / m.cells_on_sensor()
+        grid_of = (m.grid, m.mask_x, m.mask_y, m.grid_w)
+        least = bg + DENSE_SIGMA * math.sqrt(bg) + 2
+        dense = self.free.dense_since(self.ctr, since_us, grid_of, least, MATCH_EVENTS)
+        return dense if dense[0].size >= 8 else (x, y)
 
     def _clear_free(self) -> None:
         self.free.expire(self.ctr, self.map.grid, np.iinfo(np.int64).max)

@@ -352,3 +352,32 @@ def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only,
             out_x[i], out_y[i] = ring_x[r], ring_y[r]
         j -= 1
     return i
+
+
+@njit(cache=True, nogil=True)
+def dense_free_events(ring_cell, ring_x, ring_y, ring_p, ring_t, tail, head, since_us, grid,
+                      grid_mask_x, grid_mask_y, grid_w, min_patch, out_x, out_y):  # fmt: skip
+    """Like :func:`newest_events` on the free ring (ON events only), but only the events
+    whose 3 x 3 patch of grid cells holds at least ``min_patch`` free events: where a
+    field that has stepped now puts its stars' events, which stand out of background noise
+    (a dense one fills a step's whole stretch with isolated events)."""
+    mask = ring_t.shape[0] - 1
+    i = out_x.shape[0]
+    j = head - 1
+    while j >= tail and i > 0:
+        r = j & mask
+        if ring_t[r] < since_us:
+            break
+        j -= 1
+        if ring_p[r] <= 0:
+            continue
+        c = ring_cell[r]
+        cx, cy = c & grid_mask_x, c // grid_w
+        total = 0.0
+        for ddy in range(-1, 2):
+            for ddx in range(-1, 2):
+                total += grid[((cx + ddx) & grid_mask_x) + ((cy + ddy) & grid_mask_y) * grid_w, 0]
+        if total >= min_patch:
+            i -= 1
+            out_x[i], out_y[i] = ring_x[r], ring_y[r]
+    return i

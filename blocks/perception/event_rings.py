@@ -61,6 +61,17 @@ class FreeRing:
         tail, head = int(ctr[k.FREE_TAIL]), int(ctr[k.FREE_HEAD])
         return _newest(self.x, self.y, self.p, self.t, tail, head, since_us, on_only, most)
 
+    def dense_since(self, ctr: np.ndarray, since_us: int, grid_of, min_patch: float,
+                    most: int):  # fmt: skip
+        """(x, y) of the free ON events since ``since_us`` whose 3 x 3 patch of the grid
+        (``grid_of``: the map's grid, its masks and width) holds ``min_patch`` free events
+        or more, the newest ``most`` at most, in time order."""
+        tail, head = int(ctr[k.FREE_TAIL]), int(ctr[k.FREE_HEAD])
+        out_x, out_y = np.empty(most), np.empty(most)
+        first = k.dense_free_events(self.cell, self.x, self.y, self.p, self.t, tail, head,
+                                    since_us, *grid_of, min_patch, out_x, out_y)  # fmt: skip
+        return out_x[first:], out_y[first:]
+
 
 class OnRing:
     """The newest ON_RING ON events, assigned to a star or not (the loop overwrites the

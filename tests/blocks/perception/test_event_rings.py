@@ -66,3 +66,30 @@ def test_count_seen_counts_confirmed_stars_only():
     last = np.array([100, 50, 100, 100, 90])
     assert tk.count_seen(state, ticks, last, 80) == (2, 2)
     assert tk.count_seen(state, ticks, last, 95) == (2, 1)
+
+
+def test_dense_free_events_keep_the_on_events_of_patches_that_stand_out():
+    m = StarMap(1280, 720, gate_px=5.0)
+    ring, ctr = FreeRing(cap=256), np.zeros(10, np.int64)
+    rng = np.random.default_rng(3)
+    # a star's new place (cell 50, 20 and its neighbours) among isolated noise events
+    star = [(50 + rng.integers(-1, 2), 20 + rng.integers(-1, 2)) for _ in range(30)]
+    noise = [(int(rng.integers(100, 300)), int(rng.integers(60, 170))) for _ in range(100)]
+    cells = star + noise
+    order = rng.permutation(len(cells))
+    for i, n in enumerate(order):
+        cx, cy = cells[n]
+        cell = (cx & m.mask_x) + (cy & m.mask_y) * m.grid_w
+        m.grid[cell, 0] += 1
+        j = int(ctr[k.FREE_HEAD]) % ring.t.size
+        ring.cell[j], ring.x[j], ring.y[j] = cell, cx * k.CELL_PX, cy * k.CELL_PX
+        ring.p[j], ring.t[j] = (1 if i % 4 else -1), i
+        ctr[k.FREE_HEAD] += 1
+    grid_of = (m.grid, m.mask_x, m.mask_y, m.grid_w)
+    x, y = ring.dense_since(ctr, 0, grid_of, min_patch=10, most=1000)
+    on_star = sum(1 for i, n in enumerate(order) if n < len(star) and i % 4)
+    assert x.size == on_star and set(x // k.CELL_PX) <= {49, 50, 51}
+    assert set(y // k.CELL_PX) <= {19, 20, 21}
+    newest = ring.dense_since(ctr, 0, grid_of, min_patch=10, most=3)[0]
+    assert newest.size == 3 and newest.tolist() == x[-3:].tolist()  # the newest, in order
+    assert ring.dense_since(ctr, 0, grid_of, min_patch=1000, most=10)[0].size == 0
