@@ -46,6 +46,8 @@ PRE_STEP_US = 50_000
 # after the stars fall silent in dense background noise, a step is matched on the events
 # in patches this many standard deviations above the noise's
 DENSE_SIGMA = 3.0
+# a field faster than this before a step was moving, not holding (event_tick_kernels._compare)
+MOVED_PX_S = 20.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -323,6 +325,7 @@ class TrackerCore:
         alt[k.VX], alt[k.VY], alt[k.P11] = v_now[0], v_now[1], max(p11, P11_MOVING)
         alt[k.V_UNTIL] = 0.0  # its velocity is learnt
         kf[k.VX : k.VY + 1] = self._velocities.before(t_us - PRE_STEP_US, v_now)
+        kf[k.A_MOVED] = float(math.hypot(kf[k.VX], kf[k.VY]) > MOVED_PX_S)
         kf[k.S_UNTIL] = kf[k.V_UNTIL] = t_us + SETTLE_US
         kf[k.A_SX : k.A_ALIVE] = 0.0
         kf[k.A_TICKS], kf[k.A_ALIVE] = -1.0, 1.0

@@ -34,7 +34,8 @@ N_KF = 20
 # its innovations' sums this tick, both filters' scores over the settling, ticks, alive
 ALT = N_KF
 A_SX, A_SY, A_SN, A_SC1, A_SC2, A_TICKS, A_ALIVE = range(2 * N_KF, 2 * N_KF + 7)
-KF_SIZE = 2 * N_KF + 7
+A_MOVED = 2 * N_KF + 7  # 1 if the field moved before the step (then a win frees the process noise)
+KF_SIZE = 2 * N_KF + 8
 # slots of the integer counters ``ctr``
 N_ASSIGNED, N_FREE, N_HOT, N_CAND, N_UPDATES, FREE_HEAD, FREE_TAIL, ON_HEAD, N_OUTSIDE = range(9)
 N_BIASED = 9  # ticks in a row whose innovations were biased (event_tick_kernels.adapt_q)

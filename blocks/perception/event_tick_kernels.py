@@ -109,7 +109,9 @@ def _compare(kf, mx, my):
     measurement, not a thousand); after SETTLE_TICKS the second wins if it scores less than
     half, and then the filter takes its state and learns the velocity; the process noise
     stays held until the settling ends (raised on the hold's lopsided ticks, it swung the
-    velocity by 30 px/s for 300 ms after steps-s4's step at 5.61 s)."""
+    velocity by 30 px/s for 300 ms after steps-s4's step at 5.61 s), unless the field was
+    moving before the step too (``A_MOVED``: a sway or slew whose lag the vote took for a
+    step; held, a 3 Hz sway of 12 px left the filter behind for good)."""
     if kf[k.A_ALIVE] <= 0:
         return
     na = kf[k.A_SN]
@@ -128,6 +130,8 @@ def _compare(kf, mx, my):
         for i in range(k.TAU + 1):
             kf[i] = alt[i]
         kf[k.V_UNTIL] = kf[k.T_KF]
+        if kf[k.A_MOVED] > 0:
+            kf[k.S_UNTIL] = kf[k.T_KF]
         kf[k.A_ALIVE] = 0.0
 
 
