@@ -117,6 +117,7 @@ class TrackerCore:
         self.ticks = 0
         self.last_t = 0
         self.origin_t_us = None
+        self._origin_tick = 0  # the tick the origin was taken in
         self.origin_window_us = (0, 0)
         self._next_drop_us = 0
         self.jumps = 0
@@ -168,7 +169,7 @@ class TrackerCore:
             self._review(t_end_us, confirm=not self.steps.watching, on_probation=probation)
         recent_us = t_end_us - max(3 * span, VALID_US)
         seen, recent = tk.count_seen(m.star_state, m.star_tick, m.star_last, recent_us)
-        valid = self.origin_t_us is not None and recent >= s.min_stars
+        valid = not self.acquiring and recent >= s.min_stars
         kf = self.kf
         if not jumped:
             self._velocities.add(t_end_us, kf[k.VX], kf[k.VY])
@@ -233,6 +234,7 @@ class TrackerCore:
         for j, tb in zip(ready, t_bar, strict=True):
             m.move(j, m.star_sum[j, :2] / m.star_n[j] + common * (t0 - tb) / 1e6)
         self.origin_t_us = int(round(t0))
+        self._origin_tick = self.ticks
         m.star_anchor[ready] = True
         # the map stands for the field at t0, measured over the stars' probations: the
         # window centred on t0 as long as the earliest probation began before it
@@ -253,6 +255,13 @@ class TrackerCore:
             return
         self._next_drop_us = t_us + DROP_US
         self.map.drop(t_us, self._on_sensor(), int(self.s.drop_ms * 1000))
+
+    @property
+    def acquiring(self) -> bool:
+        """No estimate yet: no map origin, or only just taken. The filter starts at the
+        origin's time, and the field has moved on since (9 px at 40 px/s): the next tick's
+        events bring it to where the field is now."""
+        return self.origin_t_us is None or self.ticks <= self._origin_tick
 
     @property
     def event_spread_px(self) -> float:

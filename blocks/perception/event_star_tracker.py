@@ -121,7 +121,7 @@ class EventStarTracker(Block):
             lo = hi
         if core.outside_events > outside and not self.warned:
             self._warn_outside(ev, b)
-        if core.origin_t_us is None:
+        if core.acquiring:
             state = "acquiring"
         else:
             state = "tracking" if r.valid else "lost"

@@ -33,7 +33,9 @@ def test_a_step_is_followed_and_the_pixels_it_left_do_not_pull_it_back(steps_rec
             break
     metrics = chain.stop()
     s = score(estimates, read_truth_csv(steps_recording / "truth.csv"), t_origin)
-    assert s["steps"] == 1 and s["tracked_fraction"] == 1.0
+    # every window but the first scored one, where the map's origin is taken (the filter
+    # starts at the origin's time, and is where the field is only from the next tick on)
+    assert s["steps"] == 1 and s["tracked_fraction"] >= 1 - 1.5 / len(estimates)
     assert metrics["tracker_jumps"] == 1
     # the dark pixels the stars left fire OFF events for hundreds of ms: voted on, they put
     # the field back where it was 0.3 s after the step (RMSE 1.36 px then)
@@ -82,4 +84,4 @@ def test_a_fast_sway_is_followed_through_the_steps_its_lag_looks_like(sway_recor
     # held at its velocity from before, the filter lost the field for good (RMSE 45 px
     # over these 2 s, 114 px over 12); the events show it moving on, and it follows, a
     # few px behind at the swings' turns (3.9 px)
-    assert s["tracked_fraction"] == 1.0 and s["rmse_px"] < 8.0
+    assert s["tracked_fraction"] >= 1 - 1.5 / len(estimates) and s["rmse_px"] < 8.0
