@@ -48,6 +48,7 @@ PRE_STEP_US = 50_000
 DENSE_SIGMA = 3.0
 # a field faster than this before a step was moving, not holding (event_tick_kernels._compare)
 MOVED_PX_S = 20.0
+COAST_US = 400000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,6 +168,8 @@ class TrackerCore:
             if not jumped and not (self.steps.watching or ghosts) and self.ctr[k.N_CAND]:
                 probation += self._spawn(background)
             self._review(t_end_us, confirm=not self.steps.watching, on_probation=probation)
+            if not jumped and self.steps.silent_us >= COAST_US:
+                self._stop_coasting()
         recent_us = t_end_us - max(3 * span, VALID_US)
         seen, recent = tk.count_seen(m.star_state, m.star_tick, m.star_last, recent_us)
         valid = not self.acquiring and recent >= s.min_stars
@@ -356,6 +359,15 @@ class TrackerCore:
         least = bg + DENSE_SIGMA * math.sqrt(bg) + 2
         dense = self.free.dense_since(self.ctr, since_us, grid_of, least, MATCH_EVENTS)
         return dense if dense[0].size >= 8 else (x, y)
+
+    def _stop_coasting(self) -> None:
+        """The stars have been silent for COAST_US: the field's motion is not seen, and
+        the velocity, which no event confirms, would carry the estimate away for good (a
+        sway of 15 px at 5 Hz, lost, coasted 700 px off in 2 s at 300 px/s): it is
+        forgotten, so that the field stays within a step's search of the estimate and the
+        velocity is learnt afresh once the stars are found again."""
+        self.kf[k.VX] = self.kf[k.VY] = 0.0  # how well it is known kept: opened, a quiet
+        # hold's few events moved it (slews-s4: RMSE 0.62 -> 0.68 px)
 
     def _clear_free(self) -> None:
         self.free.expire(self.ctr, self.map.grid, np.iinfo(np.int64).max)

@@ -133,6 +133,24 @@ def test_a_star_field_that_disappears_is_lost_then_found_again():
     assert by_time[1_300_000].state == "tracking" and by_time[1_300_000].valid
 
 
+def test_a_field_lost_while_moving_is_not_coasted_away():
+    rng = np.random.default_rng(6)
+    stars = sky(rng, 10)
+
+    def drift(t):  # 60 px/s in x
+        return np.column_stack([60 * np.asarray(t, dtype=float) / 1e6, np.zeros(len(t))])
+
+    def stream(a, b):  # the stars gone from 0.8 s on (a cloud): noise only
+        return events_of(rng, stars[:0] if a >= 800_000 else stars, drift, a, b)
+
+    states, _ = run(stream, 200)
+    x = {s.t_us: s.x_px for s in states}
+    assert states[60].vx_px_s == pytest.approx(60, abs=8)  # followed while seen
+    # no event confirms the velocity after 0.4 s of silence: kept, it carried the
+    # estimate 40 px further from 1.3 to 2 s, out of any step's search in time
+    assert abs(x[2_000_000] - x[1_300_000]) < 2.0
+
+
 def test_hot_pixels_are_dropped_and_do_not_become_stars():
     rng = np.random.default_rng(6)
     stars = sky(rng, 8)
