@@ -10,17 +10,22 @@ import pytest
 from ultrafine.drivers.eventfiles.reader import read_all
 from ultrafine.drivers.eventfiles.truth_csv import read_truth_csv
 from ultrafine.runtime.loading.loader import load_graph
-from ultrafine.tools.scenarios import FAMILIES, record, scenario
+from ultrafine.tools.scenarios import FAMILIES, MORE_FAMILIES, record, scenario
 
 GRAPH = str(resources.files("ultrafine.graphs") / "sim-record-events.yaml")
 
 
-@pytest.mark.parametrize("family", FAMILIES)
+@pytest.mark.parametrize("family", FAMILIES + MORE_FAMILIES)
 def test_every_family_and_seed_is_a_valid_graph_and_seeds_differ(family):
     for seed in (1, 2, 3):
         load_graph(GRAPH, scenario(family, seed))
     assert scenario(family, 1) != scenario(family, 2)
     assert scenario(family, 1) == scenario(family, 1)
+
+
+def test_an_unknown_family_is_named():
+    with pytest.raises(ValueError, match="unknown family 'swing'.*sway"):
+        scenario("swing", 1)
 
 
 def test_a_step_scenario_records_events_and_a_truth_that_jumps(tmp_path):
