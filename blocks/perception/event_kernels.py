@@ -202,12 +202,7 @@ def process_events(
         ctr[FREE_HEAD] = head + 1
         room = ctr[N_CAND] < cand.shape[0]
         if grid[cell, 0] * 9 >= spawn_min and room and not cand_mark[cell]:
-            total = 0.0
-            for ddy in range(-1, 2):
-                for ddx in range(-1, 2):
-                    c = ((cx + ddx) & grid_mask_x) + ((cy + ddy) & grid_mask_y) * grid_w
-                    total += grid[c, 0]
-            if total >= spawn_min:
+            if patch_count(grid, cx, cy, grid_mask_x, grid_mask_y, grid_w) >= spawn_min:
                 k = ctr[N_CAND]
                 cand[k, 0], cand[k, 1] = cx, cy
                 cand_mark[cell] = True
@@ -336,11 +331,15 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
 
 
 @njit(cache=True, nogil=True)
-def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only, out_x, out_y):
+def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only, out_x, out_y,
+                  dense=None):  # fmt: skip
     """The newest events of a ring (a power of two long; live between counters ``tail`` and
     ``head``, in time order) since ``since_us``, ON events only if ``on_only``: written to
     the end of ``out_x``, ``out_y`` (as many as they hold) in time order. Returns the index
-    of the first one written."""
+    of the first one written. ``dense`` (the free ring's: its cells, the grid, its masks and
+    width, a count): only the events whose 3 x 3 patch of grid cells holds that many free
+    events, where a field that has stepped puts its stars' events, standing out of a
+    background noise that fills the whole stretch with isolated events."""
     mask = ring_t.shape[0] - 1
     i = out_x.shape[0]
     j = head - 1
@@ -348,37 +347,23 @@ def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only,
         r = j & mask
         if ring_t[r] < since_us:
             break
-        if not on_only or ring_p[r] > 0:
+        keep = not on_only or ring_p[r] > 0
+        if keep and dense is not None:
+            cells, grid, mask_x, mask_y, grid_w, least = dense
+            c = cells[r]
+            keep = patch_count(grid, c & mask_x, c // grid_w, mask_x, mask_y, grid_w) >= least
+        if keep:
             i -= 1
             out_x[i], out_y[i] = ring_x[r], ring_y[r]
         j -= 1
     return i
 
 
-@njit(cache=True, nogil=True)
-def dense_free_events(ring_cell, ring_x, ring_y, ring_p, ring_t, tail, head, since_us, grid,
-                      grid_mask_x, grid_mask_y, grid_w, min_patch, out_x, out_y):  # fmt: skip
-    """Like :func:`newest_events` on the free ring (ON events only), but only the events
-    whose 3 x 3 patch of grid cells holds at least ``min_patch`` free events: where a
-    field that has stepped now puts its stars' events, which stand out of background noise
-    (a dense one fills a step's whole stretch with isolated events)."""
-    mask = ring_t.shape[0] - 1
-    i = out_x.shape[0]
-    j = head - 1
-    while j >= tail and i > 0:
-        r = j & mask
-        if ring_t[r] < since_us:
-            break
-        j -= 1
-        if ring_p[r] <= 0:
-            continue
-        c = ring_cell[r]
-        cx, cy = c & grid_mask_x, c // grid_w
-        total = 0.0
-        for ddy in range(-1, 2):
-            for ddx in range(-1, 2):
-                total += grid[((cx + ddx) & grid_mask_x) + ((cy + ddy) & grid_mask_y) * grid_w, 0]
-        if total >= min_patch:
-            i -= 1
-            out_x[i], out_y[i] = ring_x[r], ring_y[r]
-    return i
+@njit(cache=True, nogil=True, inline="always")
+def patch_count(grid, cx, cy, mask_x, mask_y, grid_w):
+    """The free events in the 3 x 3 cells around cell (cx, cy) of the wrapping grid."""
+    total = 0.0
+    for ddy in range(-1, 2):
+        for ddx in range(-1, 2):
+            total += grid[((cx + ddx) & mask_x) + ((cy + ddy) & mask_y) * grid_w, 0]
+    return total

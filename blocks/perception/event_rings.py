@@ -67,10 +67,8 @@ class FreeRing:
         (``grid_of``: the map's grid, its masks and width) holds ``min_patch`` free events
         or more, the newest ``most`` at most, in time order."""
         tail, head = int(ctr[k.FREE_TAIL]), int(ctr[k.FREE_HEAD])
-        out_x, out_y = np.empty(most), np.empty(most)
-        first = k.dense_free_events(self.cell, self.x, self.y, self.p, self.t, tail, head,
-                                    since_us, *grid_of, min_patch, out_x, out_y)  # fmt: skip
-        return out_x[first:], out_y[first:]
+        dense = (self.cell, *grid_of, float(min_patch))
+        return _newest(self.x, self.y, self.p, self.t, tail, head, since_us, True, most, dense)
 
 
 class OnRing:
@@ -92,7 +90,7 @@ class OnRing:
                        False, most)  # fmt: skip
 
 
-def _newest(x, y, p, t, tail, head, since_us, on_only, most):
+def _newest(x, y, p, t, tail, head, since_us, on_only, most, dense=None):
     out_x, out_y = np.empty(most), np.empty(most)
-    first = k.newest_events(x, y, p, t, tail, head, since_us, on_only, out_x, out_y)
+    first = k.newest_events(x, y, p, t, tail, head, since_us, on_only, out_x, out_y, dense)
     return out_x[first:], out_y[first:]
