@@ -29,7 +29,9 @@ PERCEPTION_V2 = [
     "Perception v2 (`EventStarTracker`, what `graphs/replay-open-loop.yaml` runs) against the "
     "paper's method on the scenario families of issue 16 (steps, slews, harmonics, faint "
     "fields; 5 seeds each), speed and accuracy in the same run: "
-    "[results-perception.md](results-perception.md), written by "
+    "[results-perception.md](results-perception.md), and on six families beyond them "
+    "(sways, drifts, steps on slews, crowded, noisy and faint fields with steps; 3 seeds "
+    "each): [results-perception-more.md](results-perception-more.md), both written by "
     "`python -m ultrafine.tools.perception_results`; the design and what is still missing: "
     "[perception.md](perception.md#perception-v2-the-eventstartracker)."
 ]
