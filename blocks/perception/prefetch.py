@@ -27,7 +27,8 @@ def prefetch(typingctx, array, index):
                                        wraparound=False, boundscheck=False)  # fmt: skip
         i8p, i32 = ir.PointerType(ir.IntType(8)), ir.IntType(32)
         fn_type = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
-        fn = cgutils.get_or_insert_function(builder.module, fn_type, "llvm.prefetch.p0")
+        # the typed-pointer name: what LLVM 14 (numba 0.60) needs; newer LLVMs upgrade it
+        fn = cgutils.get_or_insert_function(builder.module, fn_type, "llvm.prefetch.p0i8")
         # rw 1 (a write follows), locality 3 (keep), cache type 1 (data)
         builder.call(fn, [builder.bitcast(ptr, i8p), i32(1), i32(3), i32(1)])
         return context.get_dummy_value()
