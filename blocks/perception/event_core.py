@@ -48,7 +48,7 @@ PRE_STEP_US = 50_000
 DENSE_SIGMA = 3.0
 # a field faster than this before a step was moving, not holding (event_tick_kernels._compare)
 MOVED_PX_S = 20.0
-COAST_US = 400000
+COAST_US = 400_000  # stars silent this long: the velocity is forgotten (_stop_coasting)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -149,7 +149,7 @@ class TrackerCore:
         self.free.ensure(self.ctr, n)
         m = self.map
         memory_us = int(s.memory_ms * 1000)
-        background = 9 * self.free_rate * memory_us / m.cells_on_sensor()
+        background = self._patch_background()
         spawn_min = max(12.0, background + 6.0 * math.sqrt(background))
         confirmed, probation = tk.run_tick(
             x, y, p, t, t_end_us, t_end_us - memory_us, s.width, s.height, not flash,
@@ -353,12 +353,16 @@ class TrackerCore:
         x, y = self.free.since(self.ctr, since_us, on_only=True, most=MATCH_EVENTS)
         if x.size < MATCH_EVENTS:
             return x, y
-        m = self.map
-        bg = 9 * self.free_rate * self.s.memory_ms * 1000 / m.cells_on_sensor()
+        m, bg = self.map, self._patch_background()
         grid_of = (m.grid, m.mask_x, m.mask_y, m.grid_w)
         least = bg + DENSE_SIGMA * math.sqrt(bg) + 2
         dense = self.free.dense_since(self.ctr, since_us, grid_of, least, MATCH_EVENTS)
         return dense if dense[0].size >= 8 else (x, y)
+
+    def _patch_background(self) -> float:
+        """The free events a 3 x 3 patch of grid cells holds from background alone: the
+        free events' density over the grid's memory."""
+        return 9 * self.free_rate * self.s.memory_ms * 1000 / self.map.cells_on_sensor()
 
     def _stop_coasting(self) -> None:
         """The stars have been silent for COAST_US: the field's motion is not seen, and
