@@ -47,7 +47,7 @@ class StarMap:
         self.star_marked = np.zeros((MAX_STARS, 2))  # where its cells were marked
         self.cand = np.zeros((512, 2), np.int64)  # cells where a star may be born
         self.cand_mark = np.zeros(gw * gh, np.bool_)  # ... listed in cand this tick
-        self._births = np.zeros((16, 2))  # the most stars born in a tick, where
+        self._births = np.zeros((16, 2))  # where stars are born, 16 at most a tick
 
     def loop_arrays(self) -> tuple:
         """The arrays in the order the compiled loop takes them."""
