@@ -287,21 +287,10 @@ def vote_translation(ex, ey, sx, sy, search_px, bin_px, radius_px, hist):
     inv_bin = 1.0 / bin_px  # exact for the power-of-two bins used: the same bins as dividing
     r2 = radius_px * radius_px
     here = 0
-    # the stars by column: an event pairs only with the stars within search_px of its own
-    # column (a third of them on a 1280-wide sensor), found without testing the others
-    order = np.argsort(sx)
-    col = sx[order]
-    ns = col.shape[0]
     for i in range(ex.shape[0]):
-        lo = np.searchsorted(col, ex[i] - search_px, side="right")
-        for jj in range(lo, ns):
-            j = order[jj]
+        for j in range(sx.shape[0]):
             dx, dy = ex[i] - sx[j], ey[i] - sy[j]
-            if dx >= search_px:  # (only at the boundary, by rounding)
-                continue
-            if dx < -search_px:  # and all further stars
-                break
-            if -search_px <= dy < search_px:
+            if -search_px <= dx < search_px and -search_px <= dy < search_px:
                 bx = min(int((dx + search_px) * inv_bin), nb - 1)
                 by = min(int((dy + search_px) * inv_bin), nb - 1)
                 hist[by, bx] += 1
