@@ -202,7 +202,7 @@ def process_events(
         ctr[FREE_HEAD] = head + 1
         room = ctr[N_CAND] < cand.shape[0]
         if grid[cell, 0] * 9 >= spawn_min and room and not cand_mark[cell]:
-            if patch_count(grid, cx, cy, grid_mask_x, grid_mask_y, grid_w) >= spawn_min:
+            if patch(grid, cx, cy, 1, grid_mask_x, grid_mask_y, grid_w)[0] >= spawn_min:
                 k = ctr[N_CAND]
                 cand[k, 0], cand[k, 1] = cx, cy
                 cand_mark[cell] = True
@@ -340,7 +340,7 @@ def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only,
         if keep and dense is not None:
             cells, grid, mask_x, mask_y, grid_w, least = dense
             c = cells[r]
-            keep = patch_count(grid, c & mask_x, c // grid_w, mask_x, mask_y, grid_w) >= least
+            keep = patch(grid, c & mask_x, c // grid_w, 1, mask_x, mask_y, grid_w)[0] >= least
         if keep:
             i -= 1
             out_x[i], out_y[i] = ring_x[r], ring_y[r]
@@ -348,11 +348,18 @@ def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only,
     return i
 
 
-@njit(cache=True, nogil=True, inline="always")
-def patch_count(grid, cx, cy, mask_x, mask_y, grid_w):
-    """The free events in the 3 x 3 cells around cell (cx, cy) of the wrapping grid."""
-    total = 0.0
-    for ddy in range(-1, 2):
-        for ddx in range(-1, 2):
-            total += grid[((cx + ddx) & mask_x) + ((cy + ddy) & mask_y) * grid_w, 0]
-    return total
+@njit(cache=True, nogil=True)
+def patch(grid, cx, cy, half, grid_mask_x, grid_mask_y, grid_w):
+    """Events and map-coordinate centroid of the (2 half + 1)^2 cells around (cx, cy)."""
+    n = sx = sy = 0.0
+    for ddy in range(-half, half + 1):
+        for ddx in range(-half, half + 1):
+            c = ((cx + ddx) & grid_mask_x) + ((cy + ddy) & grid_mask_y) * grid_w
+            w = grid[c, 0]
+            if w > 0:
+                n += w
+                sx += grid[c, 1] + w * (cx + ddx) * CELL_PX
+                sy += grid[c, 2] + w * (cy + ddy) * CELL_PX
+    if n <= 0:
+        return 0.0, 0.0, 0.0
+    return n, sx / n, sy / n

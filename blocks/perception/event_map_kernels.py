@@ -10,24 +10,7 @@ import math
 
 from numba import njit
 
-from ultrafine.blocks.perception.event_kernels import CELL_PX
-
-
-@njit(cache=True, nogil=True)
-def patch(grid, cx, cy, half, grid_mask_x, grid_mask_y, grid_w):
-    """Events and map-coordinate centroid of the (2 half + 1)^2 cells around (cx, cy)."""
-    n = sx = sy = 0.0
-    for ddy in range(-half, half + 1):
-        for ddx in range(-half, half + 1):
-            c = ((cx + ddx) & grid_mask_x) + ((cy + ddy) & grid_mask_y) * grid_w
-            w = grid[c, 0]
-            if w > 0:
-                n += w
-                sx += grid[c, 1] + w * (cx + ddx) * CELL_PX
-                sy += grid[c, 2] + w * (cy + ddy) * CELL_PX
-    if n <= 0:
-        return 0.0, 0.0, 0.0
-    return n, sx / n, sy / n
+from ultrafine.blocks.perception.event_kernels import CELL_PX, patch
 
 
 @njit(cache=True, nogil=True)
