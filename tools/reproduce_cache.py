@@ -19,6 +19,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ultrafine.runtime.files import write_text_atomic
 from ultrafine.tools.repo_info import REPO
 
 # the sources whose change can change a run's result
@@ -95,6 +96,4 @@ class Cache:
             return
         path = self._path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps(result), encoding="utf-8")
-        os.replace(tmp, path)
+        write_text_atomic(path, json.dumps(result))

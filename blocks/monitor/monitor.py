@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from collections import deque
 from itertools import islice
@@ -21,6 +20,7 @@ from ultrafine.blocks.monitor.live_source import LiveSource
 from ultrafine.blocks.monitor.page import page_html
 from ultrafine.blocks.monitor.snapshot import MonitorInputs, ViewSettings, build_snapshot
 from ultrafine.runtime.block import Block, BoundInput, Input, every
+from ultrafine.runtime.files import write_text_atomic
 from ultrafine.runtime.monitor_server import DEFAULT_ADDRESS, MonitorServer
 from ultrafine.runtime.params import Param
 
@@ -91,10 +91,7 @@ class Monitor(Block):
         self.source = LiveSource()
         self.server = MonitorServer(self.source, page_html(), address=self.address, port=self.port)
         url = self.server.start()  # MonitorServerError: the run stops, naming the address
-        # written whole, then renamed: a reader polling for the file never sees it empty
-        tmp = self.run_dir / "monitor_url.txt.tmp"
-        tmp.write_text(url + "\n")
-        os.replace(tmp, self.run_dir / "monitor_url.txt")
+        write_text_atomic(self.run_dir / "monitor_url.txt", url + "\n")  # polled for
         print(f"ultrafine: monitor at {url}", file=sys.stderr, flush=True)
 
     def _take(self, name: str, now_us: int, gap_us: int = 0) -> None:

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from ultrafine.runtime.execution.stats import DurationHistogram
+from ultrafine.runtime.files import write_text_atomic
 from ultrafine.runtime.graph import Graph
 
 
@@ -123,6 +124,4 @@ def write_run(
 
 
 def _write_json(path: Path, data: Any) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    write_text_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
