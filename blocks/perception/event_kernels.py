@@ -330,6 +330,10 @@ def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only,
     events, where a field that has stepped puts its stars' events, standing out of a
     background noise that fills the whole stretch with isolated events."""
     mask = ring_t.shape[0] - 1
+    shift = 0  # the grid's width is a power of two: a row is a shift away
+    if dense is not None:
+        while (1 << shift) < dense[4]:
+            shift += 1
     i = out_x.shape[0]
     j = head - 1
     while j >= tail and i > 0:
@@ -340,12 +344,25 @@ def newest_events(ring_x, ring_y, ring_p, ring_t, tail, head, since_us, on_only,
         if keep and dense is not None:
             cells, grid, mask_x, mask_y, grid_w, least = dense
             c = cells[r]
-            keep = patch(grid, c & mask_x, c // grid_w, 1, mask_x, mask_y, grid_w)[0] >= least
+            keep = patch_events(grid, c & mask_x, c >> shift, mask_x, mask_y, grid_w) >= least
         if keep:
             i -= 1
             out_x[i], out_y[i] = ring_x[r], ring_y[r]
         j -= 1
     return i
+
+
+@njit(cache=True, nogil=True)
+def patch_events(grid, cx, cy, grid_mask_x, grid_mask_y, grid_w):
+    """Events in the 3 x 3 cells around (cx, cy): ``patch``'s count alone, for the dense
+    walk, which tests every ON event since a silence (7,000 on a slew's quiet hold) and took
+    a quarter of a ms with the centroid's sums and a division per event."""
+    x0, x1, x2 = (cx - 1) & grid_mask_x, cx & grid_mask_x, (cx + 1) & grid_mask_x
+    n = 0.0
+    for ddy in range(-1, 2):
+        row = ((cy + ddy) & grid_mask_y) * grid_w
+        n += grid[x0 + row, 0] + grid[x1 + row, 0] + grid[x2 + row, 0]
+    return n
 
 
 @njit(cache=True, nogil=True)

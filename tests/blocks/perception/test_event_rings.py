@@ -93,3 +93,12 @@ def test_dense_free_events_keep_the_on_events_of_patches_that_stand_out():
     newest = ring.dense_since(ctr, 0, grid_of, min_patch=10, most=3)[0]
     assert newest.size == 3 and newest.tolist() == x[-3:].tolist()  # the newest, in order
     assert ring.dense_since(ctr, 0, grid_of, min_patch=1000, most=10)[0].size == 0
+
+
+def test_a_patchs_event_count_is_the_patch_helpers_also_where_the_grid_wraps():
+    m = StarMap(640, 480, gate_px=5.0)
+    rng = np.random.default_rng(8)
+    m.grid[:, 0] = rng.integers(0, 4, m.grid.shape[0])
+    for cx, cy in [(0, 0), (m.mask_x, m.mask_y), (17, 0), (0, 33), (40, 50)]:
+        n = k.patch(m.grid, cx, cy, 1, m.mask_x, m.mask_y, m.grid_w)[0]
+        assert k.patch_events(m.grid, cx, cy, m.mask_x, m.mask_y, m.grid_w) == n
