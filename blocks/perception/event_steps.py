@@ -61,7 +61,20 @@ class Candidates:
     def least_step_px(self, t_us: int) -> float:
         """A step must stand out of a shaking platform's candidates (0: not shaking)."""
         sizes = self.recent(t_us)
-        return SHAKE_MARGIN * float(np.percentile(sizes, 90)) if sizes.size >= SHAKE_LOOKS else 0.0
+        return SHAKE_MARGIN * percentile_90(sizes) if sizes.size >= SHAKE_LOOKS else 0.0
+
+
+def percentile_90(values: np.ndarray) -> float:
+    """``np.percentile(values, 90)`` to the bit (its linear interpolation), at a hundredth of
+    its cost on the few values a step's look has (np.percentile's overhead alone was a
+    third of a vote's)."""
+    v = sorted(values.tolist())
+    at = 0.9 * (len(v) - 1)
+    lo = math.floor(at)
+    if lo + 1 >= len(v):
+        return float(v[-1])
+    a, b, t = v[lo], v[lo + 1], at - lo
+    return b - (b - a) * (1 - t) if t >= 0.5 else a + (b - a) * t
 
 
 @dataclasses.dataclass
