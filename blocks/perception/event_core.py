@@ -206,11 +206,9 @@ class TrackerCore:
         if not on_probation:  # nothing to fit, confirm or take the origin from
             return self._drop(t_us)
         probation = np.flatnonzero(m.star_state == PROBATION)
-        fits = {int(j): m.fit(j, t_us) for j in probation[m.star_n[probation] >= 5]}
-        for j, (pos, _vel, _w) in fits.items():
-            # before the origin the filter stands still: a star moves in map coordinates too
-            mean = m.star_sum[j, :2] / m.star_n[j]
-            m.move(j, pos if self.origin_t_us is None else mean)
+        # before the origin the filter stands still: a star moves in map coordinates too,
+        # and goes to its fit; after it, to its events' mean
+        fits = m.fit_probation(t_us, to_fit=self.origin_t_us is None)
         ready = probation[m.star_n[probation] >= s.confirm_events]
         if not confirm:
             ready = ready[:0]
@@ -221,15 +219,14 @@ class TrackerCore:
         m.confirm(ready)
         self._drop(t_us)
 
-    def _take_origin(self, ready: np.ndarray, fits: dict, t_us: int) -> None:
+    def _take_origin(self, ready: np.ndarray, fits: np.ndarray, t_us: int) -> None:
         """The map's origin: the ready stars where they were at their events' mean time
         t0 (each star's mean, moved along the stars' common fitted velocity by the little
         its own mean time differs from t0), and the filter started at ``t_us`` where that
         velocity has taken the field since (a prediction the events then correct; an error
         in the map itself would stay). Stars not yet ready start their probation again."""
         m = self.map
-        w = np.array([fits[int(j)][2] for j in ready])
-        vel = np.array([fits[int(j)][1] for j in ready])
+        w, vel = fits[ready, 4], fits[ready, 2:4]
         common = (w[:, None] * vel).sum(axis=0) / w.sum() if w.sum() > 0 else np.zeros(2)
         n = m.star_n[ready].astype(np.float64)
         t_bar = m.star_t0[ready] + 1e6 * m.star_sum[ready, 2] / n  # us

@@ -38,6 +38,7 @@ class StarMap:
         self.star_sum = np.zeros((MAX_STARS, 6))
         self.star_t0 = np.zeros(MAX_STARS, np.int64)
         self.star_n = np.zeros(MAX_STARS, np.int64)
+        self._fits = np.zeros((MAX_STARS, 6))  # the probation stars' fits (reused)
         self.star_last = np.zeros(MAX_STARS, np.int64)
         self.star_tick = np.zeros(MAX_STARS, np.int64)
         self.star_err = np.zeros((MAX_STARS, 2))  # confirmed: summed innovations less the mean
@@ -105,18 +106,14 @@ class StarMap:
                       self.mask_y, self.grid_w)  # fmt: skip
 
     # -- positions --------------------------------------------------------------------------
-    def fit(self, j: int, t_us: int) -> tuple[np.ndarray, np.ndarray, float]:
-        """A probation star's position at ``t_us`` and velocity (px/s) from its events, by
-        least squares, and the weight of the velocity (events x time spread^2)."""
-        n = float(self.star_n[j])
-        sx, sy, st, stt, sxt, syt = self.star_sum[j]
-        mean, t_bar = np.array([sx, sy]) / n, st / n
-        var_t = stt / n - t_bar * t_bar
-        vel = np.zeros(2)
-        if var_t > 1e-6:  # events over more than ~1 ms
-            vel = (np.array([sxt, syt]) / n - mean * t_bar) / var_t
-        now = (t_us - self.star_t0[j]) * 1e-6
-        return mean + vel * (now - t_bar), vel, n * max(var_t, 0.0)
+    def fit_probation(self, t_us: int, to_fit: bool) -> np.ndarray:
+        """The probation stars with 5 events or more, fitted and moved
+        (``event_map_kernels.fit_probation``): rows (position at ``t_us``, velocity px/s,
+        the velocity's weight, 1 if fitted), one per star slot."""
+        mk.fit_probation(self.star_state, self.star_n, self.star_sum, self.star_t0, t_us,
+                         to_fit, self.star_m, self.star_marked, self.star_cell, self.gate_px,
+                         self.mask_x, self.mask_y, self.grid_w, self._fits)  # fmt: skip
+        return self._fits
 
     def move(self, j: int, pos) -> None:
         """Star ``j`` to map position ``pos`` (its gate's cells follow)."""

@@ -108,3 +108,33 @@ def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n
                           grid_w, True)  # fmt: skip
                 k += 1
     return k
+
+
+@njit(cache=True, nogil=True)
+def fit_probation(star_state, star_n, star_sum, star_t0, t_us, to_fit, star_m, star_marked,
+                  star_cell, gate, mask_x, mask_y, grid_w, fits):  # fmt: skip
+    """The probation stars with 5 events or more, fitted by least squares over their events
+    (``StarMap.fit``): ``fits[j]`` = position at ``t_us``, velocity (px/s), the velocity's
+    weight (events x time spread^2), 1 (0 for the others). Each moves to its fit
+    (``to_fit``: before the origin, when the filter stands still) or else to its events'
+    mean, and its gate's cells are marked again, star by star as ``StarMap.move`` does."""
+    for j in range(star_state.shape[0]):
+        fits[j, 5] = 0.0
+        if star_state[j] != 1 or star_n[j] < 5:
+            continue
+        n = float(star_n[j])
+        mx, my, t_bar = star_sum[j, 0] / n, star_sum[j, 1] / n, star_sum[j, 2] / n
+        var_t = star_sum[j, 3] / n - t_bar * t_bar
+        vx = vy = 0.0
+        if var_t > 1e-6:  # events over more than ~1 ms
+            vx = (star_sum[j, 4] / n - mx * t_bar) / var_t
+            vy = (star_sum[j, 5] / n - my * t_bar) / var_t
+        now = (t_us - star_t0[j]) * 1e-6
+        px, py = mx + vx * (now - t_bar), my + vy * (now - t_bar)
+        fits[j, 0], fits[j, 1], fits[j, 2], fits[j, 3] = px, py, vx, vy
+        fits[j, 4], fits[j, 5] = n * max(var_t, 0.0), 1.0
+        mark_star(star_cell, j, star_marked[j, 0], star_marked[j, 1], gate, mask_x, mask_y,
+                  grid_w, False)  # fmt: skip
+        star_m[j, 0], star_m[j, 1] = (px, py) if to_fit else (mx, my)
+        star_marked[j, 0], star_marked[j, 1] = star_m[j, 0], star_m[j, 1]
+        mark_star(star_cell, j, star_m[j, 0], star_m[j, 1], gate, mask_x, mask_y, grid_w, True)
