@@ -189,7 +189,7 @@ class PointingPid(Block):
             a = dt / (self.derivative_tau_ms / 1000 + dt)
             self.d_filtered += a * (-(y - self.last_y) / dt - self.d_filtered)
         u = self.kp * e + self.ki_hz * self.integral + self.kd_s * self.d_filtered
-        base = position_seen(self.stage.history, t_us, self.stage_window_ms, self.target)
+        base = self._base_um(t_us)
         g = self.step_gain.latest
         wanted = base - u * self.pitch_um / (1.0 if g is None else np.array([g.gain_x, g.gain_y]))
         limited = self._limit(wanted, dt)
@@ -207,6 +207,27 @@ class PointingPid(Block):
         v_um_s = np.array([s.vx_px_s, s.vy_px_s]) * self.pitch_um * self.velocity_feedforward
         self.v_um_s = np.clip(v_um_s, -self.slew_um_s, self.slew_um_s)
         self._send(limited, self.v_um_s)
+
+    def _base_um(self, t_us: int) -> np.ndarray:
+        """Where the correction starts from (a Smith predictor): the stage where the
+        estimate at ``t_us`` saw it, moved on by (1 - kp) of what it has done since (its
+        latest report, less the dither and harmonics added to the targets). The loop then
+        aims kp of the way from where the stage is now to where the image will be, so
+        under a steady drift it settles on it; from where the stage was (kp < 1) it lagged
+        by (1 - kp) / kp of the loop's delay times the drift (the flexure at 500 Hz on
+        perception v2, 35 ms of sensor latency: 2.5 arcsec along each side of the square).
+        Without the stage wired: the last target."""
+        seen = position_seen(self.stage.history, t_us, self.stage_window_ms, self.target)
+        latest = self.stage.latest
+        if latest is None or self.kp == 1.0:
+            return seen
+        now_um = np.array([latest.x_um, latest.y_um])
+        if self.dither.on:
+            now_um = now_um - self.dither.offset_um(latest.t_us)
+        model = self.harmonics.latest
+        if model is not None:
+            now_um = now_um - self.pitch_um * np.array(model.at(latest.t_us / 1e6)[:2])
+        return seen + (1.0 - self.kp) * (now_um - seen)
 
     def _hold(self) -> None:
         """No estimate: nothing integrates on no information and the target holds. Its

@@ -33,6 +33,41 @@ def test_targets_are_absolute_and_built_on_the_stage_position():
     assert h.outputs["command"][-1].x_um == pytest.approx(3.0 + 4.86)
 
 
+def test_a_partial_gain_goes_its_share_of_the_way_from_where_the_stage_is_now():
+    h = BlockHarness(PointingPid, {"kp": 0.5})
+    h.feed("stage", StageState(t_us=0, x_um=0.0, y_um=0.0))
+    h.feed("stage", StageState(t_us=40_000, x_um=10.0, y_um=0.0))
+    # the image was where it should be when the stage was at 0 (the estimate's time): the
+    # stage, at 10 um now, goes half way back (not to half of nothing from 0)
+    h.feed("estimate", est(0, 0.0, 0.0), at_us=50_000)
+    assert h.outputs["command"][-1].x_um == pytest.approx(5.0)
+
+
+def _drift_lag_px(kp: float, delay_ms: float) -> float:
+    """The image's error in a toy loop: the field drifts at 10 px/s, each estimate arrives
+    ``delay_ms`` late (500 Hz), the stage is where it was told one loop later."""
+    h = BlockHarness(PointingPid, {"kp": kp, "velocity_feedforward": 0.0})
+    pitch, v_px_s, dt_us, late_us = 4.86, 10.0, 2000, int(delay_ms * 1000)
+    stage: dict[int, float] = {}
+    at = 0.0
+    for n in range(1, 1500):
+        now = n * dt_us
+        stage[now] = at
+        h.feed("stage", StageState(t_us=now, x_um=at, y_um=0.0))
+        t_est = now - late_us
+        image = v_px_s * t_est / 1e6 - stage.get(t_est, 0.0) / pitch  # +d um: -d / pitch px
+        h.feed("estimate", est(t_est, image, 0.0, vx=v_px_s), at_us=now)
+        at = h.outputs["command"][-1].x_um
+    return abs(v_px_s * now / 1e6 - at / pitch)
+
+
+def test_a_partial_gain_follows_a_drift_without_the_delays_lag():
+    # from where the stage was at the estimate's time, kp 0.5 lagged by (1 - kp) / kp of
+    # the 20 ms delay: 0.2 px at 10 px/s; now only by the stage's own loop of lag
+    assert _drift_lag_px(0.5, 20.0) < 0.06
+    assert _drift_lag_px(1.0, 20.0) < 0.03
+
+
 def test_slew_and_travel_limits_with_anti_windup():
     h = BlockHarness(PointingPid, {"kp": 1.0, "ki_hz": 5.0, "slew_um_s": 10.0, "travel_um": 3.0})
     for k in range(1, 20):
