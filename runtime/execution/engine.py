@@ -267,6 +267,8 @@ class ProcessEngine:
             if on_started is not None:
                 on_started()
             self.scheduler.run(end_us)
+            if not self.failures:
+                self.scheduler.flush_ready()  # sent before the stop: delivered
             self.end_graph_s = (
                 self.clock.now_s() if end_us is None else min(self.clock.now_s(), end_us / 1e6)
             )

@@ -124,6 +124,19 @@ class Scheduler:
             except queue.Empty:
                 return
 
+    def flush_ready(self, most: int = 100_000) -> None:
+        """After a stop: deliver what was already sent (the messages a timer or handler
+        published before the stop, and what they deliver in turn), but run no timer, so
+        that what ran until the stop is kept whole (a SIGINT between a source's tick and
+        its delivery lost that tick). At most ``most`` calls: blocks feeding each other
+        in a ring end too."""
+        for _ in range(most):
+            if not self._ready:
+                return
+            fn, arg = self._ready.popleft()
+            fn(arg)
+            self.executed += 1
+
     def _drain_posted(self) -> None:
         while True:
             try:

@@ -185,6 +185,24 @@ def test_stop_graph_ends_the_run_early(tmp_path):
     assert "asked to stop" in engine.report()["stop_reason"]
 
 
+def test_what_was_sent_before_a_stop_is_still_delivered(tmp_path):
+    # the stop comes from the first of the source's two receivers, in the handling of the
+    # very sample the second has yet to get: that sample still reaches it
+    text = """\
+    duration_s: 10.0
+    blocks:
+      - {name: src, type: SineSource, params: {rate_hz: 100}}
+      - {name: stop, type: 'tests_blocks:StopAt', params: {at_s: 0.25}}
+      - {name: rec, type: 'tests_blocks:Recorder'}
+    connections:
+      - {from: src.out, to: [stop.inp, rec.inp]}
+    """
+    engine = run_engine(tmp_path, text)
+    seen = [t for _, t, _ in engine.blocks["rec"].seen]
+    assert "asked to stop" in engine.report()["stop_reason"]
+    assert len(seen) == 26 and seen[-1] == 250_000  # 0, 10, ..., 250 ms: the last one too
+
+
 def test_run_json_has_block_timing_and_versions(tmp_path):
     graph = graph_from(tmp_path, CHAIN.replace(" EDGE", ""))
     run = run_graph(graph, tmp_path / "run", quiet=True).run
