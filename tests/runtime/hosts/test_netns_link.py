@@ -124,7 +124,11 @@ def test_a_long_outage_ends_the_session_and_zenoh_redials(hosts, tmp_path):
     # loop blocked on the dead session would not tick there
     after_end_us = r["down_us"] + 1e6
     assert _ticks(r, after_end_us, r["up_us"] + 1e6) > 0, "the jetson's loop stopped"
-    assert link["lost"] >= 200  # published while no session carried them
+    # published while no session carried them, not buffered and replayed: 630 at idle (the
+    # whole outage), 175-191 with the suite and busy loops beside it, where the jetson's
+    # gateway numbered fewer of them (its loop skipped no ticks): more than half of one
+    # lease's samples (1 s at 200 Hz) however loaded
+    assert link["lost"] >= 100
     resumed = [t for t in r["t"] if t > r["up_us"]]
     assert resumed, "samples never flowed again"
     recovery_ms = (resumed[0] - r["up_us"]) / 1e3
