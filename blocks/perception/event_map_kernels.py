@@ -114,8 +114,8 @@ def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n
 def fit_probation(star_state, star_n, star_sum, star_t0, t_us, to_fit, star_m, star_marked,
                   star_cell, gate, mask_x, mask_y, grid_w, fits):  # fmt: skip
     """The probation stars with 5 events or more, fitted by least squares over their events
-    (``StarMap.fit``): ``fits[j]`` = position at ``t_us``, velocity (px/s), the velocity's
-    weight (events x time spread^2), 1 (0 for the others). Each moves to its fit
+    (position against event time): ``fits[j]`` = position at ``t_us``, velocity (px/s),
+    the velocity's weight (events x time spread^2), 1 (0 for the others). Each moves to its fit
     (``to_fit``: before the origin, when the filter stands still) or else to its events'
     mean, and its gate's cells are marked again, star by star as ``StarMap.move`` does."""
     for j in range(star_state.shape[0]):
