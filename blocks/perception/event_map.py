@@ -117,9 +117,9 @@ class StarMap:
 
     def move(self, j: int, pos) -> None:
         """Star ``j`` to map position ``pos`` (its gate's cells follow)."""
-        self.unmark(j)
         self.star_m[j] = pos
-        self.mark(j)
+        mk.remark_star(self.star_cell, j, self.star_m, self.star_marked, self.gate_px,
+                       self.mask_x, self.mask_y, self.grid_w)  # fmt: skip
 
     def refine(self, confirm_events: float) -> None:
         """Confirmed stars move to the mean of their events' offsets from them, less the

@@ -66,6 +66,15 @@ def mark_star(star_cell, j, mx, my, gate, mask_x, mask_y, grid_w, on):
 
 
 @njit(cache=True, nogil=True)
+def remark_star(star_cell, j, star_m, star_marked, gate, mask_x, mask_y, grid_w):
+    """Star ``j``'s gate cells moved from where they were marked to its position now."""
+    mark_star(star_cell, j, star_marked[j, 0], star_marked[j, 1], gate, mask_x, mask_y,
+              grid_w, False)  # fmt: skip
+    star_marked[j, 0], star_marked[j, 1] = star_m[j, 0], star_m[j, 1]
+    mark_star(star_cell, j, star_m[j, 0], star_m[j, 1], gate, mask_x, mask_y, grid_w, True)
+
+
+@njit(cache=True, nogil=True)
 def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n, star_m0,
                  star_m, star_marked, prior, star_cell, gate, mask_x, mask_y, grid_w):  # fmt: skip
     """The confirmed stars' map positions from this tick's innovations (see
@@ -101,11 +110,7 @@ def refine_stars(star_state, star_n, star_sum, star_anchor, star_err, star_err_n
             star_m[j, 1] = star_m0[j, 1] + star_err[j, 1] / (star_err_n[j] + prior)
             if max(abs(star_m[j, 0] - star_marked[j, 0]),
                    abs(star_m[j, 1] - star_marked[j, 1])) > 0.5:  # fmt: skip
-                mark_star(star_cell, j, star_marked[j, 0], star_marked[j, 1], gate, mask_x,
-                          mask_y, grid_w, False)  # fmt: skip
-                star_marked[j, 0], star_marked[j, 1] = star_m[j, 0], star_m[j, 1]
-                mark_star(star_cell, j, star_m[j, 0], star_m[j, 1], gate, mask_x, mask_y,
-                          grid_w, True)  # fmt: skip
+                remark_star(star_cell, j, star_m, star_marked, gate, mask_x, mask_y, grid_w)
                 k += 1
     return k
 
@@ -117,7 +122,7 @@ def fit_probation(star_state, star_n, star_sum, star_t0, t_us, to_fit, star_m, s
     (position against event time): ``fits[j]`` = position at ``t_us``, velocity (px/s),
     the velocity's weight (events x time spread^2), 1 (0 for the others). Each moves to its fit
     (``to_fit``: before the origin, when the filter stands still) or else to its events'
-    mean, and its gate's cells are marked again, star by star as ``StarMap.move`` does."""
+    mean, and its gate's cells are marked again (``remark_star``), star by star."""
     for j in range(star_state.shape[0]):
         fits[j, 5] = 0.0
         if star_state[j] != 1 or star_n[j] < 5:
@@ -133,8 +138,5 @@ def fit_probation(star_state, star_n, star_sum, star_t0, t_us, to_fit, star_m, s
         px, py = mx + vx * (now - t_bar), my + vy * (now - t_bar)
         fits[j, 0], fits[j, 1], fits[j, 2], fits[j, 3] = px, py, vx, vy
         fits[j, 4], fits[j, 5] = n * max(var_t, 0.0), 1.0
-        mark_star(star_cell, j, star_marked[j, 0], star_marked[j, 1], gate, mask_x, mask_y,
-                  grid_w, False)  # fmt: skip
         star_m[j, 0], star_m[j, 1] = (px, py) if to_fit else (mx, my)
-        star_marked[j, 0], star_marked[j, 1] = star_m[j, 0], star_m[j, 1]
-        mark_star(star_cell, j, star_m[j, 0], star_m[j, 1], gate, mask_x, mask_y, grid_w, True)
+        remark_star(star_cell, j, star_m, star_marked, gate, mask_x, mask_y, grid_w)
