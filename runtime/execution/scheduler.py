@@ -116,9 +116,7 @@ class Scheduler:
         (no timers run) until none came for ``quiet_s``, or for at most ``limit_s``."""
         deadline = time.monotonic() + limit_s
         while time.monotonic() < deadline:
-            while self._ready:
-                fn, arg = self._ready.popleft()
-                fn(arg)
+            self.flush_ready()
             try:
                 self._ready.append(self._posted.get(timeout=quiet_s))
             except queue.Empty:
