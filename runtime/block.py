@@ -108,6 +108,12 @@ class BoundInput:
         self.count = 0
         self.history: deque[Message] | None = deque(maxlen=keep) if keep > 1 else None
 
+    def keep_at_least(self, n: int) -> None:
+        """Let ``history`` hold at least the ``n`` newest messages (for a block whose
+        parameters say how far back it looks, e.g. a window; call it in ``start``)."""
+        if n > 1 and (self.history is None or (self.history.maxlen or 0) < n):
+            self.history = deque(self.history or (), maxlen=n)
+
     def accept(self, msg: Message, now_us: int) -> None:
         """Record an arrival (called by the runtime before the handler, if any, runs)."""
         self.latest = msg

@@ -10,7 +10,7 @@ from ultrafine.blocks.control.dither import Dither
 from ultrafine.blocks.messages.harmonics import HarmonicModel
 from ultrafine.blocks.messages.perception import FilterState
 from ultrafine.blocks.messages.stage import StageCommand, StageState, StepGain
-from ultrafine.blocks.messages.stage_history import position_seen
+from ultrafine.blocks.messages.stage_history import position_seen, reports_for
 from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param, ParamError
@@ -150,6 +150,7 @@ class PointingPid(Block):
             )
 
     def start(self) -> None:
+        self.stage.keep_at_least(reports_for(self.stage_window_ms))
         self.target = np.zeros(2)  # um, absolute, without the dither
         self.target_t_us = 0
         self.v_um_s = np.zeros(2)

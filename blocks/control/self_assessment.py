@@ -23,7 +23,7 @@ from ultrafine.blocks.messages.harmonics import HarmonicModel
 from ultrafine.blocks.messages.perception import TranslationEstimate
 from ultrafine.blocks.messages.pointing import PointingAssessment
 from ultrafine.blocks.messages.stage import StageState
-from ultrafine.blocks.messages.stage_history import position_seen
+from ultrafine.blocks.messages.stage_history import position_seen, reports_for
 from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, every, on
 from ultrafine.runtime.params import Param
@@ -66,6 +66,7 @@ class PointingSelfAssessment(Block):
     publish_hz = Param(1.0, doc="assessments a second", unit="Hz", gt=0)
 
     def start(self) -> None:
+        self.stage.keep_at_least(reports_for(self.stage_window_ms))
         self.pending: deque[tuple[int, float, float]] = deque()  # stage reports to assess
         self.newest_report_us = -1
         self.last: tuple[int, int, np.ndarray] | None = None  # (t_us, map origin, sky px)

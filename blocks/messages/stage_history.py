@@ -1,10 +1,10 @@
 """Reading a stage's reported positions back in time.
 
-A history is a sequence of StageStates, oldest first (an input's ``history`` deque, up to
-512 states). Both readers find where ``t_us`` falls by bisection and touch only the states
-from there on, with the arithmetic of a scan from the oldest state, in the same order: the
-results are the bit-identical ones of the straightforward scans kept in
-tests/blocks/perception/test_stage_history.py.
+A history is a sequence of StageStates, oldest first (an input's ``history`` deque: at
+least ``reports_for`` its reader's window). Both readers find where ``t_us`` falls by
+bisection and touch only the states from there on, with the arithmetic of a scan from the
+oldest state, in the same order: the results are the bit-identical ones of the
+straightforward scans kept in tests/blocks/perception/test_stage_history.py.
 """
 
 from __future__ import annotations
@@ -29,6 +29,17 @@ def _seq(history: Iterable[StageState]) -> Sequence[StageState]:
 def _last_at_or_before(history: Sequence[StageState], t_us: int) -> int:
     """Index of the last state reported at or before ``t_us`` (-1 if none); times sorted."""
     return bisect_right(history, t_us, key=_t_us) - 1
+
+
+REPORTS_PER_MS = 2  # stages report at up to 2 kHz
+LOOK_BACK_MS = 1000.0  # an estimate may be this old on arrival (the PID's max_age_ms)
+
+
+def reports_for(window_ms: float) -> int:
+    """How many states a reader of windows of ``window_ms`` must keep: the window and an
+    estimate's age before it, at up to 2 kHz (at least 512). Fewer, and a long window's
+    mean would silently start at the oldest state kept."""
+    return max(512, int(REPORTS_PER_MS * (window_ms + LOOK_BACK_MS)))
 
 
 def position_at(history: Iterable[StageState], t_us: int, default: np.ndarray) -> np.ndarray:

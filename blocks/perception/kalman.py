@@ -6,7 +6,7 @@ import numpy as np
 
 from ultrafine.blocks.messages.perception import FilterState, TranslationEstimate
 from ultrafine.blocks.messages.stage import StageCommand, StageState
-from ultrafine.blocks.messages.stage_history import position_seen
+from ultrafine.blocks.messages.stage_history import position_seen, reports_for
 from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
@@ -69,6 +69,7 @@ class TranslationKalmanFilter(Block):
             raise ParamError("reset_after must be at least maneuver_after")
 
     def start(self) -> None:
+        self.stage.keep_at_least(reports_for(self.stage_window_ms))
         # imported here: filterpy pulls in scipy (0.6 s), which graph checks do not need
         from filterpy.kalman import KalmanFilter as FilterPyKF
 
