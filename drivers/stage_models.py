@@ -51,7 +51,9 @@ class StepperStage:
         self._credit = np.zeros(2)  # fractional steps the rate limit allows
         self.status = 0
 
-    def set_target(self, x_um: float, y_um: float) -> None:
+    def set_target(self, x_um: float, y_um: float, vx_um_s: float = 0.0, vy_um_s: float = 0.0):
+        """Aim at (x, y); a stepper steps towards where the target is at each update, so
+        the velocity is not used."""
         # not clipped: a target beyond the travel drives the stepper into its end stop,
         # where it sits (LIMIT status) and goes on stepping until the target changes
         self.target = np.array([x_um, y_um], dtype=float)
@@ -80,6 +82,11 @@ class StepperStage:
         self.status = _status(self.reported, p.travel_um, moving)
 
     @property
+    def reported_velocity(self) -> np.ndarray:
+        """A stepper's steps are instantaneous: between reports it has no velocity to give."""
+        return np.zeros(2)
+
+    @property
     def reported(self) -> np.ndarray:
         """What the stage can say of its position: measured, or counted without an encoder."""
         return self.pos if self.p.encoder else self.counted
@@ -105,31 +112,38 @@ class FlexureStage:
         self.pos = np.zeros(2)
         self.vel = np.zeros(2)
         self.target = np.zeros(2)
+        self.target_v = np.zeros(2)  # um/s: the target ramps on between set_target calls
         self._played = np.zeros(2)  # the command after the hysteresis band
         self._creep = np.zeros(2)
         self.status = 0
 
-    def set_target(self, x_um: float, y_um: float) -> None:
+    def set_target(self, x_um: float, y_um: float, vx_um_s: float = 0.0, vy_um_s: float = 0.0):
+        """Aim at (x, y), moving on at (vx, vy) until the next call: the stage's servo
+        follows a ramp within its update period rather than a staircase of targets."""
         self.target = np.clip([x_um, y_um], -self.p.travel_um, self.p.travel_um)
+        self.target_v = np.array([vx_um_s, vy_um_s], dtype=float)
 
     def advance(self, dt_s: float) -> None:
         p = self.p
         h = p.hysteresis_um
-        before = self._played.copy()
-        self._played = np.clip(self._played, self.target - h, self.target + h)
-        # creep: a step first reaches (1 - c) of its size and creeps the rest in creep_tau_s
-        self._creep = (self._creep + (self._played - before) * p.creep_fraction) * math.exp(
-            -dt_s / p.creep_tau_s
-        )
-        goal = self._played - self._creep
         w = 2 * math.pi * p.natural_hz
-        # semi-implicit Euler in sub-steps well below the resonance period
+        # semi-implicit Euler in sub-steps well below the resonance period; the target
+        # ramps, the hysteresis band and the creep follow it each sub-step
         n = max(1, int(math.ceil(dt_s * w / 0.2)))
         h_dt = dt_s / n
-        for _ in range(n):
-            acc = w * w * (goal - self.pos) - 2 * p.damping * w * self.vel
-            self.vel += acc * h_dt
-            self.pos += self.vel * h_dt
+        decay = math.exp(-h_dt / p.creep_tau_s)
+        start = self.target
+        for j in range(1, n + 1):
+            target = start + self.target_v * (j * h_dt) if self.target_v.any() else start
+            target = np.clip(target, -p.travel_um, p.travel_um)
+            before = self._played
+            self._played = np.clip(before, target - h, target + h)
+            # creep: a step first reaches (1 - c) of its size and creeps the rest in creep_tau_s
+            self._creep = (self._creep + (self._played - before) * p.creep_fraction) * decay
+            acc = w * w * (self._played - self._creep - self.pos) - 2 * p.damping * w * self.vel
+            self.vel = self.vel + acc * h_dt
+            self.pos = self.pos + self.vel * h_dt
+        self.target = target
         self.pos = np.clip(self.pos, -p.travel_um, p.travel_um)
         moving = bool(np.any(np.abs(self.vel) > 1.0))  # um/s
         self.status = _status(self.pos, p.travel_um, moving)
@@ -138,6 +152,12 @@ class FlexureStage:
     def reported(self) -> np.ndarray:
         """A flexure stage measures its position (capacitive sensors)."""
         return self.pos
+
+    @property
+    def reported_velocity(self) -> np.ndarray:
+        """And its velocity (the sensors' rate; 0 on an axis held at its travel limit)."""
+        at_limit = np.abs(self.pos) >= self.p.travel_um - 1e-9
+        return np.where(at_limit, 0.0, self.vel)
 
 
 def _status(pos: np.ndarray, travel: float, moving: bool) -> int:

@@ -10,12 +10,19 @@ class StageState(Message):
     """The stage's actual position at ``t_us``, in um along the sensor axes.
 
     A stage move of +d shifts the image by -d (NOTES.md). ``status`` carries the stage's
-    flags (bit field defined by the stage blocks).
+    flags (bit field defined by the stage blocks). ``vx_um_s``/``vy_um_s`` is the velocity
+    at ``t_us`` where the stage measures it (a flexure stage moves continuously between its
+    reports); 0 where it does not (a stepper's steps, a drive that reports position only).
+    Version 2 added it.
     """
+
+    VERSION = 2
 
     x_um: float = scalar(0.0, "actual position along the sensor's x axis")
     y_um: float = scalar(0.0, "actual position along the sensor's y axis")
     status: int = scalar(0, "flags: 1 moving, 2 x limit, 4 y limit, 8 fault, 16 hold, 32 recentre")
+    vx_um_s: float = scalar(0.0, "velocity along x at t_us (0: not measured)")
+    vy_um_s: float = scalar(0.0, "velocity along y at t_us (0: not measured)")
 
 
 @message

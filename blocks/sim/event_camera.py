@@ -4,7 +4,8 @@ Each tick simulates the window that just ended, [t - 1/packet_hz, t), in steps o
 ``step_us``, merged where the image moves less than ``max_step_px``. The star field
 (projected once from the catalogue) is translated by the pointing drift (input ``drift``)
 and by the stage (input ``stage``: a stage move of +d um shifts the image by -d / pitch px,
-from the time the stage reports being there, not before), rendered through a Gaussian
+from the time the stage reports being there, not before, and on at the velocity it
+reports until its next report: ``samples.stage_at``), rendered through a Gaussian
 PSF, and turned into events by the pixel model; background activity is added. The events
 go out as one packet per window, the true translation as ground truth.
 """

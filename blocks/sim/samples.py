@@ -1,4 +1,5 @@
-"""Reading sampled inputs at arbitrary times: drift (interpolated) and stage (held)."""
+"""Reading sampled inputs at arbitrary times: drift (interpolated) and stage (moved on at
+its reported velocity)."""
 
 from __future__ import annotations
 
@@ -29,17 +30,28 @@ def drift_at(history: Iterable, times_us: np.ndarray):
 
 
 def stage_at(history: Iterable, times_us: np.ndarray):
-    """Stage position (x, y) in um at ``times_us``: the last state reported at or before
-    each time (a move shows from when the stage reports it, not before); 0 before any."""
+    """Stage position (x, y) in um at ``times_us``: from the last state reported at or
+    before each time, moved on at its reported velocity (a move shows from when the stage
+    reports it, not before; a flexure stage goes on moving between its reports, a stepper,
+    reporting no velocity, holds). After the last report it moves on for at most the gap
+    between the last two, then holds (a stage that stopped reporting is not extrapolated
+    for ever); 0 before any report."""
     msgs = list(history)
     if not msgs:
         z = np.zeros(len(times_us))
         return z, z
-    t = np.array([m.t_us for m in msgs])
+    t = np.array([m.t_us for m in msgs], dtype=np.int64)
     x = np.array([0.0] + [m.x_um for m in msgs])
     y = np.array([0.0] + [m.y_um for m in msgs])
-    i = np.searchsorted(t, np.asarray(times_us), side="right")
-    return x[i], y[i]
+    vx = np.array([0.0] + [m.vx_um_s for m in msgs])
+    vy = np.array([0.0] + [m.vy_um_s for m in msgs])
+    tq = np.asarray(times_us, dtype=np.int64)
+    i = np.searchsorted(t, tq, side="right")
+    since_us = np.where(i > 0, tq - t[np.maximum(i - 1, 0)], 0)
+    last_gap_us = t[-1] - t[-2] if len(t) > 1 else 0
+    since_us = np.where(i == len(t), np.minimum(since_us, last_gap_us), since_us)
+    dt_s = since_us * 1e-6
+    return x[i] + vx[i] * dt_s, y[i] + vy[i] * dt_s
 
 
 def drift_jump_times(history: Iterable, t0_us: int, t1_us: int) -> np.ndarray:

@@ -119,13 +119,34 @@ class SimulatedStage(Block):
             age_s = (t_us - due) / 1e6
             target = [x + vx * age_s, y + vy * age_s]
             here = [float(v) for v in self.stage.reported]  # a held axis is pushed no further
-            self.stage.set_target(*self.limits.limit(target, self.travel_um, here))
+            limited = self.limits.limit(target, self.travel_um, here)
+            # the target ramps on within the update period, on an axis the limit left alone
+            v = [vx if limited[0] == target[0] else 0.0, vy if limited[1] == target[1] else 0.0]
+            self.stage.set_target(*limited, *v)
         status = self.ttl.status(self.limits.watch(t_us, self.stage.status))
-        x, y = self.stage.reported
-        self.state.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
+        (x, y), (vx, vy) = self.stage.reported, self.stage.reported_velocity
+        self.state.publish(
+            StageState(
+                t_us=t_us,
+                x_um=float(x),
+                y_um=float(y),
+                status=status,
+                vx_um_s=float(vx),
+                vy_um_s=float(vy),
+            )
+        )
         if self.truth.connected:
             x, y = self.stage.pos
-            self.truth.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status))
+            self.truth.publish(
+                StageState(
+                    t_us=t_us,
+                    x_um=float(x),
+                    y_um=float(y),
+                    status=status,
+                    vx_um_s=float(vx),
+                    vy_um_s=float(vy),
+                )
+            )
 
     def _hold(self, expired_us: int) -> None:
         """The last command ran out at ``expired_us``: what was due by then took effect,

@@ -87,3 +87,20 @@ def test_a_command_with_velocity_is_followed_as_a_ramp():
     h.run_timers(until_us=200_000)
     last = h.outputs["state"][-1]
     assert last.x_um == pytest.approx(1.0 + 100.0 * 0.199, abs=0.5)  # still moving on
+
+
+def test_a_flexure_reports_its_velocity_and_a_stepper_none():
+    # the camera moves the image on at the reported velocity between reports: a flexure's
+    # must be its motion, a stepper's (instant steps) zero
+    h = BlockHarness(SimulatedStage, {"model": "flexure", "latency_ms": 0.0})
+    h.feed("command", StageCommand(t_us=0, x_um=0.0, y_um=0.0, seq=1, vx_um_s=200.0, vy_um_s=-50.0))
+    h.run_timers(until_us=100_000)
+    a, b = h.outputs["state"][-2:]
+    rate = np.array([b.x_um - a.x_um, b.y_um - a.y_um]) / ((b.t_us - a.t_us) / 1e6)
+    assert rate == pytest.approx([200.0, -50.0], rel=0.02)
+    assert [b.vx_um_s, b.vy_um_s] == pytest.approx(rate, rel=0.02)
+    s = BlockHarness(SimulatedStage, {"model": "stepper", "latency_ms": 0.0})
+    s.feed("command", StageCommand(t_us=0, x_um=0.0, y_um=0.0, seq=1, vx_um_s=50.0))
+    s.run_timers(until_us=100_000)
+    last = s.outputs["state"][-1]
+    assert last.x_um > 3.0 and last.vx_um_s == 0.0 and last.vy_um_s == 0.0
