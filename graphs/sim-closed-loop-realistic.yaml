@@ -22,7 +22,7 @@ vars:
   loop_hz: {default: 100.0, min: 1, max: 2000, doc: "control loop rate (estimates per second)"}
   window_ms: {default: 400.0, min: 0, doc: "sliding event window per estimate (whole dither turns)"}
   q_px_s2: {default: 1.0, min: 0.001, doc: "Kalman process noise: an ADCS drifts smoothly"}
-  dither_um: {default: 0.7, min: 0, doc: "radius of the circular stage dither (0: off)"}
+  dither_um: {default: 0.5, min: 0, doc: "radius of the circular stage dither (0: off): it costs r / sqrt(2) per axis; at 0.35 the stars fell silent (seed 5, 55 s)"}
   dither_hz: {default: 5.0, min: 0.1, doc: "dither frequency"}
   feedforward_gain: {default: 0.3, min: 0, max: 1, doc: "learning rate of the wheel-harmonic feed-forward (0: off)"}
 blocks:

@@ -106,8 +106,9 @@ class PointingPid(Block):
         min=0,
     )
     feedforward_lead_ms = Param(
-        2.0,
-        doc="harmonics are sent this much ahead: the stage's latency and response",
+        1.0,
+        doc="harmonics are sent this much ahead: the stage's latency (the simulated "
+        "stage's 1 ms; its servo follows the command's ramp)",
         unit="ms",
         min=0,
     )

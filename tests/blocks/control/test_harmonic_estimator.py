@@ -53,7 +53,7 @@ def test_the_pid_sends_the_harmonics_ahead_by_the_stage_lead():
 
 
 def test_between_estimates_the_target_is_resent_at_command_hz_and_not_at_zero():
-    fast = BlockHarness(PointingPid, {"kp": 1.0, "command_hz": 1000.0})
+    fast = BlockHarness(PointingPid, {"kp": 1.0, "command_hz": 1000.0, "feedforward_lead_ms": 2.0})
     fast.feed("harmonics", model(sin_x=1.0))
     fast.feed("estimate", FilterState(t_us=0, valid=True, vx_px_s=1.0), at_us=0)
     fast.run_timers(10_000)
