@@ -124,29 +124,14 @@ class SimulatedStage(Block):
             v = [vx if limited[0] == target[0] else 0.0, vy if limited[1] == target[1] else 0.0]
             self.stage.set_target(*limited, *v)
         status = self.ttl.status(self.limits.watch(t_us, self.stage.status))
-        (x, y), (vx, vy) = self.stage.reported, self.stage.reported_velocity
-        self.state.publish(
-            StageState(
-                t_us=t_us,
-                x_um=float(x),
-                y_um=float(y),
-                status=status,
-                vx_um_s=float(vx),
-                vy_um_s=float(vy),
-            )
-        )
+        vx, vy = (float(v) for v in self.stage.reported_velocity)
+        x, y = self.stage.reported
+        self.state.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status,
+                                      vx_um_s=vx, vy_um_s=vy))  # fmt: skip
         if self.truth.connected:
             x, y = self.stage.pos
-            self.truth.publish(
-                StageState(
-                    t_us=t_us,
-                    x_um=float(x),
-                    y_um=float(y),
-                    status=status,
-                    vx_um_s=float(vx),
-                    vy_um_s=float(vy),
-                )
-            )
+            self.truth.publish(StageState(t_us=t_us, x_um=float(x), y_um=float(y), status=status,
+                                          vx_um_s=vx, vy_um_s=vy))  # fmt: skip
 
     def _hold(self, expired_us: int) -> None:
         """The last command ran out at ``expired_us``: what was due by then took effect,
