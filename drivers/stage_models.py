@@ -132,10 +132,11 @@ class FlexureStage:
         n = max(1, int(math.ceil(dt_s * w / 0.2)))
         h_dt = dt_s / n
         decay = math.exp(-h_dt / p.creep_tau_s)
-        start = self.target
+        start = target = self.target  # within the travel: set_target clipped it
+        ramping = bool(self.target_v.any())
         for j in range(1, n + 1):
-            target = start + self.target_v * (j * h_dt) if self.target_v.any() else start
-            target = np.clip(target, -p.travel_um, p.travel_um)
+            if ramping:
+                target = np.clip(start + self.target_v * (j * h_dt), -p.travel_um, p.travel_um)
             before = self._played
             self._played = np.clip(before, target - h, target + h)
             # creep: a step first reaches (1 - c) of its size and creeps the rest in creep_tau_s
