@@ -20,7 +20,12 @@ class TranslationKalmanFilter(Block):
     innovation is beyond ``gate_chi2`` (Mahalanobis, 2 dof) is refused and counted as an
     outlier; ``maneuver_after`` refusals in a row are taken as a manoeuvre (velocity
     uncertainty opened, measurement used); after ``reset_after`` the filter restarts from
-    the measurement. R is raised to what the innovations show (``adapt_rate``).
+    the measurement. R is raised to what the innovations show (``adapt_rate``). After the
+    tracker lost the field (state ``lost``) the filter restarts from the first measurement
+    back and holds its velocity at rest for one event window (``restart_when_lost``): the
+    velocity it coasted on is stale, and the first windows back share most of their events
+    (taken as a manoeuvre, their differences set 19-58 px/s after 0.8 s without stars, and
+    the loop ran away on it).
     """
 
     measurement = Input(TranslationEstimate, doc="tracker output")
@@ -49,6 +54,11 @@ class TranslationKalmanFilter(Block):
     )
     maneuver_px_s = Param(20.0, doc="velocity change allowed for at a manoeuvre", unit="px/s", gt=0)
     reset_after = Param(6, doc="refused measurements in a row before restarting", min=1)
+    restart_when_lost = Param(
+        True,
+        doc="the first measurement after the tracker lost the field restarts the filter, "
+        "its velocity held at rest for one event window",
+    )
     adapt_rate = Param(
         0.05, doc="rate of the innovation average that raises R (0: off)", min=0, max=1
     )
@@ -80,10 +90,13 @@ class TranslationKalmanFilter(Block):
         self.t_us: int | None = None
         self.origin: int | None = None
         self.origin_window = (0, 0)
-        self.gated_in_row = self.gated_total = self.updates = 0
+        self.gated_in_row = self.gated_total = self.updates = self.restarts = 0
         self._cmd_applied = np.zeros(2)  # stage target (um) already fed to the filter
         self._stage_applied = np.zeros(2)  # stage position (um) already fed to the filter
         self._innovations = np.zeros((2, 2))
+        self._lost = False  # the tracker lost the field since the last valid measurement
+        self._period_us = 0  # the time between the last two valid measurements
+        self._hold_until_us = 0  # after a restart, the velocity is held at rest until then
 
     def _reset(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
         if self.stage.history:
@@ -114,24 +127,51 @@ class TranslationKalmanFilter(Block):
     def _stage_seen(self, t_us: int) -> np.ndarray:
         return position_seen(self.stage.history, t_us, self.stage_window_ms, np.zeros(2))
 
+    def _hold_us(self) -> int:
+        """How long a restarted filter holds its velocity at rest: one event window (the
+        first windows back share most of their events and are lopsided in time: their
+        differences are no velocity), or three measurement periods."""
+        return int(max(self.stage_window_ms * 1e3, 3 * self._period_us))
+
+    def _position_update(self, z: np.ndarray, r: np.ndarray) -> None:
+        """A measurement that moves the position only: the velocity stays at rest."""
+        kf = self.kf
+        s = kf.P[:2, :2] + r
+        gain = kf.P[:2, :2] @ np.linalg.inv(s)
+        kf.x[:2] = kf.x[:2] + gain @ (z - kf.x[:2])
+        kf.x[2:] = 0.0
+        kf.P[:2, :2] = (np.eye(2) - gain) @ kf.P[:2, :2]
+        kf.P[:2, 2:] = kf.P[2:, :2] = 0.0
+
     @on(measurement)
     def update(self, m: TranslationEstimate) -> None:
         if not m.valid:
+            self._lost |= m.state == "lost"
             self._publish(m, valid=False, gated=False)
             return
+        restart = self._lost and self.restart_when_lost and self.t_us is not None
+        self._lost = False
         z = np.array([m.x_px, m.y_px])
         r = (
             m.cov_px2
             if self.use_tracker_cov and m.cov_px2 is not None and np.all(np.isfinite(m.cov_px2))
             else np.eye(2) * self.r_px**2
         )
-        if self.t_us is None or m.origin_t_us != self.origin:
+        if self.t_us is None or m.origin_t_us != self.origin or restart:
+            if restart:
+                self.restarts += 1
+                self._hold_until_us = m.t_us + self._hold_us()
             self._reset(z, r, m)
             self._publish(m, valid=True, gated=False)
             return
         dt = max((m.t_us - self.t_us) / 1e6, 0.0)
+        self._period_us = m.t_us - self.t_us
         self._predict(dt, self._control(m.t_us))
         self.t_us = m.t_us
+        if m.t_us < self._hold_until_us:
+            self._position_update(z, r)
+            self._publish(m, valid=True, gated=False)
+            return
         y = z - self.kf.H @ self.kf.x
         hph = self.kf.H @ self.kf.P @ self.kf.H.T
         r = self._adapted_r(r, hph)
@@ -201,3 +241,4 @@ class TranslationKalmanFilter(Block):
 
     def stop(self) -> None:
         self.metric(f"{self.name}_gated", self.gated_total)
+        self.metric(f"{self.name}_restarts", self.restarts)

@@ -13,14 +13,14 @@ from ultrafine.runtime.execution.harness import BlockHarness
 COV = np.eye(2) * 0.01
 
 
-def meas(t_us, x, y, valid=True):
+def meas(t_us, x, y, valid=True, state="tracking"):
     return TranslationEstimate(
         t_us=t_us,
         valid=valid,
         x_px=x,
         y_px=y,
         cov_px2=COV,
-        state="tracking",
+        state=state,
         origin_t_us=0,
         inliers=10,
     )
@@ -88,3 +88,46 @@ def test_the_stage_motion_an_estimate_saw_is_averaged_over_its_event_window():
     assert h.outputs["state"][-1].x_px == pytest.approx(-1.0, abs=0.01)
     h.feed("measurement", meas(2_100_000, -2.0, 0.0))
     assert h.outputs["state"][-1].x_px == pytest.approx(-2.0, abs=0.01)
+
+
+def _lost_and_back(params: dict) -> tuple[list, BlockHarness]:
+    """A field at rest, 10 ms estimates from 400 ms windows; lost for 0.8 s; back 3 px away,
+    the first windows back wandering (few of their events are new) before they settle."""
+    h = BlockHarness(TranslationKalmanFilter, {"stage_window_ms": 400.0, **params})
+    for k in range(100):
+        h.feed("measurement", meas(k * 10_000, 0.0, 0.0))
+    for k in range(100, 180):  # the tracker says lost after 5 windows
+        state = "tracking" if k < 105 else "lost"
+        h.feed("measurement", meas(k * 10_000, 0.0, 0.0, valid=False, state=state))
+    back = [3.0, 3.5, 3.3, 2.5, 2.0, 1.7] + [1.5] * 60
+    states = []
+    for k, x in enumerate(back, start=180):
+        h.feed("measurement", meas(k * 10_000, x, 0.0))
+        states.append(h.outputs["state"][-1])
+    h.stop()
+    return states, h
+
+
+def test_a_field_found_again_restarts_the_filter_at_rest():
+    states, h = _lost_and_back({})
+    assert h.metrics["block_restarts"] == 1
+    assert max(abs(s.vx_px_s) for s in states) < 1.0  # no velocity from the wandering
+    assert max(abs(s.x_px - 1.5) for s in states[10:]) < 0.05
+    # the same filter without the restart takes the wandering as a manoeuvre, and
+    # overshoots by more than 1 px on the velocity it set
+    states, h = _lost_and_back({"restart_when_lost": False})
+    assert h.metrics["block_restarts"] == 0
+    assert max(abs(s.vx_px_s) for s in states) > 4.0
+    assert max(abs(s.x_px - 1.5) for s in states[10:]) > 1.0
+
+
+def test_windows_missed_while_tracking_keep_the_velocity():
+    """A corner of the square: two windows without an estimate, the tracker still tracking
+    (not lost). The filter coasts through them on the velocity it learnt; no restart."""
+    h = BlockHarness(TranslationKalmanFilter)
+    for k in range(30):
+        valid = k not in (20, 21)
+        h.feed("measurement", meas(k * 100_000, 2.0 * k * 0.1, 0.0, valid=valid))
+    h.stop()
+    assert h.metrics["block_restarts"] == 0
+    assert h.outputs["state"][-1].vx_px_s == pytest.approx(2.0, abs=0.3)
