@@ -1,14 +1,16 @@
 """A simulated event camera looking at a catalogue star field, on a moving stage.
 
-Each tick simulates the window that just ended, [t - 1/packet_hz, t), in steps of
-``step_us``, merged where the image moves less than ``max_step_px``. The star field
-(projected once from the catalogue) is translated by the pointing drift (input ``drift``)
-and by the stage (input ``stage``: a stage move of +d um shifts the image by -d / pitch px,
-from the time the stage reports being there, not before, and on at the velocity it
-reports until its next report: ``samples.stage_at``), rendered through a Gaussian
-PSF, and turned into events by the pixel model; background activity is added. The events
-go out as one packet per window, the true translation as ground truth.
-"""
+Each tick simulates the window that just ended, [t - 1/packet_hz, t). The pixels are
+stepped every ``pixel_step_us`` (a pixel fires on its level at a step's end, so a step
+must be short against the fastest motion's period), merged where the image moves less
+than ``max_step_px`` along a nearly straight line (``max_bend_px``); the truth is sampled
+every ``step_us``. The star field (projected once from the catalogue) is translated by the
+pointing drift (input ``drift``) and by the stage (input ``stage``: a stage move of +d um
+shifts the image by -d / pitch px, from the time the stage reports being there, not
+before, and on at the velocity it reports until its next report: ``samples.stage_at``),
+rendered through a Gaussian PSF, and turned into events by the pixel model; background
+activity is added. The events go out as one packet per window, the true translation as
+ground truth."""
 
 from __future__ import annotations
 
@@ -88,10 +90,26 @@ class EventCameraSim(Block):
         gt=0,
         max=100_000,
     )
-    step_us = Param(1000, doc="finest simulation step", unit="us", min=1, max=100_000)
+    step_us = Param(1000, doc="the truth's sampling step", unit="us", min=1, max=100_000)
+    pixel_step_us = Param(
+        250,
+        doc="the pixels' finest step (at most step_us): a pixel fires on what its level does "
+        "at a step's end, so a fast oscillation (a wheel's residual) needs short steps",
+        unit="us",
+        min=1,
+        max=100_000,
+    )
     max_step_px = Param(
         0.05,
         doc="steps are merged while the image moves less than this between them",
+        unit="px",
+        gt=0,
+        max=1.0,
+    )
+    max_bend_px = Param(
+        0.005,
+        doc="... and while the straight line between them passes this close to the image at "
+        "every step merged (the pixels see that line)",
         unit="px",
         gt=0,
         max=1.0,
@@ -151,42 +169,52 @@ class EventCameraSim(Block):
         t0 = int(round(t_us - 1e6 / self.packet_hz))
         if t0 < 0:
             return  # the first tick at t = 0 has no window behind it
-        times = np.arange(t0, t_us + 1, self.step_us, dtype=np.int64)
+        times = np.arange(t0, t_us + 1, self.step_us, dtype=np.int64)  # the truth's
         jumps = drift_jump_times(self.drift.history, t0, t_us)
         if jumps.size:  # the drift's own sample times around its jumps
             times = np.union1d(times, jumps)
         moves = stage_change_times(self.stage.history, t0, t_us)
         if moves.size:  # the image jumps at the move, not over the step before it
             times = np.union1d(times, np.concatenate([moves - 1, moves]))
-        scene_t = times
         if self.screen_refresh_hz > 0:  # the screen shows the frame of its last refresh
-            period = 1e6 / self.screen_refresh_hz
-            k = np.arange(np.floor(t0 / period) - 1, np.ceil(t_us / period) + 2)
-            flips = np.round(k * period).astype(np.int64)  # refresh k at the nearest us
+            flips = self._screen_flips(t0, t_us)
             inside = flips[(flips > t0) & (flips <= t_us)]
             times = np.union1d(times, np.concatenate([inside - 1, inside]))
-            scene_t = flips[np.searchsorted(flips, times, side="right") - 1]
+        sim_t = times  # the pixels' times: the truth's, and finer
+        if self.pixel_step_us < self.step_us:
+            fine = np.arange(t0, t_us + 1, self.pixel_step_us, dtype=np.int64)
+            sim_t = np.union1d(times, fine)
+        scene_t = sim_t
+        if self.screen_refresh_hz > 0:
+            scene_t = flips[np.searchsorted(flips, sim_t, side="right") - 1]
         dx_as, dy_as, nx_as, ny_as = drift_at(self.drift.history, scene_t)
-        sx_um, sy_um = stage_at(self.stage.history, times)
+        sx_um, sy_um = stage_at(self.stage.history, sim_t)
         ifov, pitch = self.field.optics.ifov_arcsec, self.pitch_um
         tx, ty = dx_as / ifov - sx_um / pitch, dy_as / ifov - sy_um / pitch
-        steps = motion_steps(tx, ty, self.max_step_px)
-        signal = self._signal_events(times[steps], tx[steps], ty[steps])
+        steps = motion_steps(sim_t, tx, ty, self.max_step_px, self.max_bend_px)
+        signal = self._signal_events(sim_t[steps], tx[steps], ty[steps])
         noise = self.noise.events(t0, t_us)
         self._publish(t0, t_us, signal, noise)
+        k = np.searchsorted(sim_t, times)[1:]  # the truth's times among the pixels'
         self.truth.publish(
             PointingTruth(
                 t_us=t_us,
                 times_us=times[1:],
-                x_px=tx[1:],
-                y_px=ty[1:],
-                nominal_x_px=nx_as[1:] / ifov - sx_um[1:] / pitch,
-                nominal_y_px=ny_as[1:] / ifov - sy_um[1:] / pitch,
-                stage_x_um=sx_um[1:],
-                stage_y_um=sy_um[1:],
+                x_px=tx[k],
+                y_px=ty[k],
+                nominal_x_px=nx_as[k] / ifov - sx_um[k] / pitch,
+                nominal_y_px=ny_as[k] / ifov - sy_um[k] / pitch,
+                stage_x_um=sx_um[k],
+                stage_y_um=sy_um[k],
                 stars_in_view=self.field.count_in_view(tx[-1], ty[-1]),
             )
         )
+
+    def _screen_flips(self, t0: int, t1: int) -> np.ndarray:
+        """The screen's refresh times around (t0, t1], each at the nearest us."""
+        period = 1e6 / self.screen_refresh_hz
+        k = np.arange(np.floor(t0 / period) - 1, np.ceil(t1 / period) + 2)
+        return np.round(k * period).astype(np.int64)
 
     def _signal_events(self, times, tx, ty):
         x, y, flux = self.field.positions(tx, ty, margin_px=4 * self.psf_sigma_px + 2)

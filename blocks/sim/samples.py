@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 import numpy as np
+from numba import njit
 
 
 def drift_at(history: Iterable, times_us: np.ndarray):
@@ -77,17 +78,44 @@ def stage_change_times(history: Iterable, t0_us: int, t1_us: int) -> np.ndarray:
     return np.asarray(out, dtype=np.int64)
 
 
-def motion_steps(tx: np.ndarray, ty: np.ndarray, max_step_px: float) -> np.ndarray:
+def motion_steps(
+    times_us: np.ndarray, tx: np.ndarray, ty: np.ndarray, max_step_px: float, max_bend_px: float
+) -> np.ndarray:
     """Indices of the times to simulate: the first, the last, and enough in between that the
-    image moves at most ``max_step_px`` from one to the next (a jump keeps both its sides)."""
+    image moves at most ``max_step_px`` from one to the next (a jump keeps both its sides)
+    and that the straight line between two of them, which the pixels are given, passes
+    within ``max_bend_px`` of every merged time (a small fast oscillation, a reaction
+    wheel's residual, moves little from step to step but bends at every one)."""
     n = len(tx)
     if n <= 2:
         return np.arange(n)
-    keep = [0]
-    x0, y0 = tx[0], ty[0]
+    keep = np.empty(n, np.int64)
+    t = np.asarray(times_us, dtype=np.float64)
+    x = np.asarray(tx, dtype=np.float64)
+    y = np.asarray(ty, dtype=np.float64)
+    return keep[: _motion_steps(t, x, y, max_step_px, max_bend_px, keep)].copy()
+
+
+@njit(cache=True, nogil=True)
+def _motion_steps(t, x, y, max_step, max_bend, keep):
+    n = x.shape[0]
+    keep[0] = 0
+    m, k = 1, 0
     for j in range(1, n - 1):
-        if max(abs(tx[j + 1] - x0), abs(ty[j + 1] - y0)) > max_step_px:
-            keep.append(j)
-            x0, y0 = tx[j], ty[j]
-    keep.append(n - 1)
-    return np.asarray(keep)
+        b = j + 1
+        split = max(abs(x[b] - x[k]), abs(y[b] - y[k])) > max_step
+        span = t[b] - t[k]
+        i = k + 1
+        while not split and i < b:  # the image off the line from k to b at a merged time
+            f = (t[i] - t[k]) / span
+            split = (
+                max(abs(x[i] - x[k] - f * (x[b] - x[k])), abs(y[i] - y[k] - f * (y[b] - y[k])))
+                > max_bend
+            )
+            i += 1
+        if split:
+            keep[m] = j
+            m += 1
+            k = j
+    keep[m] = n - 1
+    return m + 1

@@ -172,3 +172,12 @@ def test_sparse_field_warns_with_count_and_magnitude(tmp_path):
     (warning,) = cam.context.warnings
     assert "only 1 stars in view with mag <= 10" in warning
     assert "a magnitude limit of 11.0 would give 3" in warning
+
+
+def test_the_truth_keeps_its_sampling_when_the_pixels_step_finer(tmp_path):
+    """The pixels step every pixel_step_us, the truth is sampled every step_us."""
+    for pixel_step_us in (250, 1000):
+        cam = camera(tmp_path, [(0, 0, 6.0)], pixel_step_us=pixel_step_us, **QUIET)
+        run(cam, 50_000)
+        times = np.concatenate([m.times_us for m in cam.outputs["truth"]])
+        assert np.all(times % 1000 == 0) and np.all(np.diff(times) == 1000)
