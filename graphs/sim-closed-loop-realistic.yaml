@@ -24,7 +24,7 @@ vars:
   q_px_s2: {default: 1.0, min: 0.001, doc: "Kalman process noise: an ADCS drifts smoothly"}
   dither_um: {default: 0.5, min: 0, doc: "radius of the circular stage dither (0: off): it costs r / sqrt(2) per axis; at 0.35 the stars fell silent (seed 5, 55 s)"}
   dither_hz: {default: 5.0, min: 0.1, doc: "dither frequency"}
-  feedforward_gain: {default: 0.3, min: 0, max: 1, doc: "learning rate of the wheel-harmonic feed-forward (0: off)"}
+  feedforward_gain: {default: 0.15, min: 0, max: 1, doc: "learning rate of the wheel-harmonic feed-forward (0: off; 0.3 learnt twice as fast and left twice the noise: 0.55 / 0.56 against 0.53 / 0.51, seeds 1-5, 20 s)"}
 blocks:
   - name: pointing
     type: PointingDisturbance

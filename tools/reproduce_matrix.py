@@ -142,15 +142,15 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             "realistic",
             "realistic exposure: ADCS drift + wheel harmonics, flexure, 100 Hz",
             "sim-closed-loop-realistic.yaml",
-            ({"feedforward_gain": 0.3, "duration_s": 10.0},)
+            ({"feedforward_gain": 0.15, "duration_s": 10.0},)
             if q
             else (
-                {"feedforward_gain": 0.3, "duration_s": 300.0},
+                {"feedforward_gain": 0.15, "duration_s": 300.0},
                 {"feedforward_gain": 0.0, "duration_s": 60.0},
             ),
             1,
             10.0,
-            keep=({"feedforward_gain": 0.3, "duration_s": 10.0 if q else 300.0},),
+            keep=({"feedforward_gain": 0.15, "duration_s": 10.0 if q else 300.0},),
             rows_file="residual.csv",
             columns=RESIDUAL_ROWS,
         ),
