@@ -21,11 +21,12 @@ class TranslationKalmanFilter(Block):
     outlier; ``maneuver_after`` refusals in a row are taken as a manoeuvre (velocity
     uncertainty opened, measurement used); after ``reset_after`` the filter restarts from
     the measurement. R is raised to what the innovations show (``adapt_rate``). After the
-    tracker lost the field (state ``lost``) the filter restarts from the first measurement
-    back and holds its velocity at rest for one event window (``restart_when_lost``): the
-    velocity it coasted on is stale, and the first windows back share most of their events
-    (taken as a manoeuvre, their differences set 19-58 px/s after 0.8 s without stars, and
-    the loop ran away on it).
+    tracker lost the field (state ``lost``) the first measurement back restarts the position
+    there, and for one event window the measurements move the position only, the velocity
+    kept as it coasted (``restart_when_lost``): the first windows back share most of their
+    events, and taken as a manoeuvre their differences set 19-58 px/s after 0.8 s without
+    stars, which the loop ran away on. The velocity kept is a trajectory's own; set to rest
+    instead, it cost the paper's 10 Hz stepper loop up to 3 arcsec on the square.
     """
 
     measurement = Input(TranslationEstimate, doc="tracker output")
@@ -56,8 +57,8 @@ class TranslationKalmanFilter(Block):
     reset_after = Param(6, doc="refused measurements in a row before restarting", min=1)
     restart_when_lost = Param(
         True,
-        doc="the first measurement after the tracker lost the field restarts the filter, "
-        "its velocity held at rest for one event window",
+        doc="the first measurement after the tracker lost the field restarts the position, "
+        "and for one event window the measurements move the position only",
     )
     adapt_rate = Param(
         0.05, doc="rate of the innovation average that raises R (0: off)", min=0, max=1
@@ -96,7 +97,7 @@ class TranslationKalmanFilter(Block):
         self._innovations = np.zeros((2, 2))
         self._lost = False  # the tracker lost the field since the last valid measurement
         self._period_us = 0  # the time between the last two valid measurements
-        self._hold_until_us = 0  # after a restart, the velocity is held at rest until then
+        self._hold_until_us = 0  # after a restart, the velocity is kept as it is until then
 
     def _reset(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
         if self.stage.history:
@@ -128,18 +129,30 @@ class TranslationKalmanFilter(Block):
         return position_seen(self.stage.history, t_us, self.stage_window_ms, np.zeros(2))
 
     def _hold_us(self) -> int:
-        """How long a restarted filter holds its velocity at rest: one event window (the
-        first windows back share most of their events and are lopsided in time: their
-        differences are no velocity), or three measurement periods."""
+        """How long a restarted filter keeps its velocity: one event window (the first
+        windows back share most of their events and are lopsided in time: their differences
+        are no velocity), or three measurement periods."""
         return int(max(self.stage_window_ms * 1e3, 3 * self._period_us))
 
+    def _restart_at(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
+        """The field found again: the position restarts at the measurement, the velocity
+        it coasted on is kept (a trajectory's own)."""
+        if self.stage.history:
+            self._stage_applied = self._stage_seen(m.t_us)
+        self.kf.x[:2] = z
+        self.kf.P[:2, :2] = r
+        self.kf.P[:2, 2:] = self.kf.P[2:, :2] = 0.0
+        # as uncertain as a fresh start's: the position follows the first windows back
+        self.kf.P[2:, 2:] = np.maximum(self.kf.P[2:, 2:], np.eye(2) * 100.0)
+        self.t_us = m.t_us
+        self.gated_in_row = 0
+
     def _position_update(self, z: np.ndarray, r: np.ndarray) -> None:
-        """A measurement that moves the position only: the velocity stays at rest."""
+        """A measurement that moves the position only: the velocity stays as it is."""
         kf = self.kf
         s = kf.P[:2, :2] + r
         gain = kf.P[:2, :2] @ np.linalg.inv(s)
         kf.x[:2] = kf.x[:2] + gain @ (z - kf.x[:2])
-        kf.x[2:] = 0.0
         kf.P[:2, :2] = (np.eye(2) - gain) @ kf.P[:2, :2]
         kf.P[:2, 2:] = kf.P[2:, :2] = 0.0
 
@@ -161,7 +174,9 @@ class TranslationKalmanFilter(Block):
             if restart:
                 self.restarts += 1
                 self._hold_until_us = m.t_us + self._hold_us()
-            self._reset(z, r, m)
+                self._restart_at(z, r, m)
+            else:
+                self._reset(z, r, m)
             self._publish(m, valid=True, gated=False)
             return
         dt = max((m.t_us - self.t_us) / 1e6, 0.0)

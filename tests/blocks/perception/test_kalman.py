@@ -108,7 +108,7 @@ def _lost_and_back(params: dict) -> tuple[list, BlockHarness]:
     return states, h
 
 
-def test_a_field_found_again_restarts_the_filter_at_rest():
+def test_a_field_found_again_restarts_the_position_and_keeps_the_velocity():
     states, h = _lost_and_back({})
     assert h.metrics["block_restarts"] == 1
     assert max(abs(s.vx_px_s) for s in states) < 1.0  # no velocity from the wandering
@@ -119,6 +119,23 @@ def test_a_field_found_again_restarts_the_filter_at_rest():
     assert h.metrics["block_restarts"] == 0
     assert max(abs(s.vx_px_s) for s in states) > 4.0
     assert max(abs(s.x_px - 1.5) for s in states[10:]) > 1.0
+
+
+def test_a_moving_field_found_again_goes_on_at_its_velocity():
+    """A field drifting at 4 px/s, lost for 0.5 s: the position restarts where the first
+    window back puts it, and the velocity it coasted on is the one kept."""
+    h = BlockHarness(TranslationKalmanFilter, {"stage_window_ms": 100.0})
+    for k in range(50):
+        h.feed("measurement", meas(k * 100_000, 0.4 * k, 0.0))
+    for k in range(50, 55):
+        h.feed("measurement", meas(k * 100_000, 0.0, 0.0, valid=False, state="lost"))
+    for k in range(55, 60):
+        h.feed("measurement", meas(k * 100_000, 0.4 * k + 0.3, 0.0))  # back 0.3 px off
+    h.stop()
+    s = h.outputs["state"][-1]
+    assert h.metrics["block_restarts"] == 1
+    assert s.vx_px_s == pytest.approx(4.0, abs=0.3)
+    assert s.x_px == pytest.approx(0.4 * 59 + 0.3, abs=0.1)
 
 
 def test_windows_missed_while_tracking_keep_the_velocity():
