@@ -162,7 +162,9 @@ class TranslationKalmanFilter(Block):
             self._lost |= m.state == "lost"
             self._publish(m, valid=False, gated=False)
             return
-        restart = self._lost and self.restart_when_lost and self.t_us is not None
+        restart = (  # a new map (another origin) starts afresh instead
+            self._lost and self.restart_when_lost and m.origin_t_us == self.origin
+        )
         self._lost = False
         z = np.array([m.x_px, m.y_px])
         r = (
