@@ -94,10 +94,12 @@ def test_the_can_graph_gives_the_metrics_of_the_direct_graph(repo, tmp_path):
         metrics[graph] = json.loads((out / "metrics.json").read_text())
     direct, can = metrics["sim-closed-loop.yaml"], metrics["sim-closed-loop-can.yaml"]
     for key in ("sigma_x_arcsec", "sigma_y_arcsec", "rms_radial_arcsec"):
-        # real time on half a core (three busy loops beside, this 2-core machine) gave
-        # 3.3x the virtual-time run's sigma: the bound is the loop holding through the bus,
-        # not the accuracy of a starved real-time run
-        assert can[key] < 10.0 and 0.33 < can[key] / direct[key] < 5.0, key
+        # the bound is the loop holding through the bus (a loop that lost the field runs
+        # to hundreds of arcsec), not the accuracy of a starved real-time run: on half a
+        # core (three busy loops beside, this 2-core machine) it gave 3.3x the virtual-time
+        # run's sigma, and beside a 2-job reproduce and the rest of the suite 6.7x (7.5
+        # arcsec); a CAN run better than a third of the direct one would be suspect
+        assert can[key] < 10.0 and can[key] / direct[key] > 0.33, key
     assert can["saturated_fraction"] == 0.0
 
 
