@@ -20,7 +20,12 @@ class TranslationKalmanFilter(Block):
     innovation is beyond ``gate_chi2`` (Mahalanobis, 2 dof) is refused and counted as an
     outlier; ``maneuver_after`` refusals in a row are taken as a manoeuvre (velocity
     uncertainty opened, measurement used); after ``reset_after`` the filter restarts from
-    the measurement. R is raised to what the innovations show (``adapt_rate``). After the
+    the measurement. Refusals are counted as independent measurements: estimates less than
+    one event window (``stage_window_ms``) apart share most of their events, and at 500 Hz
+    with 200 ms windows two refusals 2 ms apart (a sparse window's one-sided centroids) were
+    taken for a manoeuvre that set 19 px/s, then 49: 25 arcsec for 400 ms. Refusals of
+    estimates from few of the map's stars (``maneuver_min_fraction``) make no manoeuvre.
+    R is raised to what the innovations show (``adapt_rate``). After the
     tracker lost the field (state ``lost``) the first measurement back restarts the position
     there, and for one event window the measurements move the position only, the velocity
     kept as it coasted (``restart_when_lost``): the first windows back share most of their
@@ -52,6 +57,13 @@ class TranslationKalmanFilter(Block):
         doc="refused measurements in a row that mean a manoeuvre: "
         "the velocity uncertainty is opened and the measurement used",
         min=1,
+    )
+    maneuver_min_fraction = Param(
+        0.5,
+        doc="a refused estimate counts towards a manoeuvre only if it matched at least this "
+        "fraction of the tracker's map stars (fewer: an outlier, however many in a row)",
+        min=0,
+        max=1,
     )
     maneuver_px_s = Param(20.0, doc="velocity change allowed for at a manoeuvre", unit="px/s", gt=0)
     reset_after = Param(6, doc="refused measurements in a row before restarting", min=1)
@@ -92,6 +104,7 @@ class TranslationKalmanFilter(Block):
         self.origin: int | None = None
         self.origin_window = (0, 0)
         self.gated_in_row = self.gated_total = self.updates = self.restarts = 0
+        self._first_refused_us = 0  # the time of the row's first refusal
         self._cmd_applied = np.zeros(2)  # stage target (um) already fed to the filter
         self._stage_applied = np.zeros(2)  # stage position (um) already fed to the filter
         self._innovations = np.zeros((2, 2))
@@ -193,12 +206,16 @@ class TranslationKalmanFilter(Block):
         hph = self.kf.H @ self.kf.P @ self.kf.H.T
         r = self._adapted_r(r, hph)
         if float(y @ np.linalg.solve(hph + r, y)) > self.gate_chi2:
+            window_end_us = m.t_end_us or m.t_us  # on the batcher's grid: exact spacing
+            if self.gated_in_row == 0:
+                self._first_refused_us = window_end_us
             self.gated_in_row += 1
             self.gated_total += 1
-            if self.gated_in_row < self.maneuver_after:
+            refused = self._refusals(window_end_us)
+            if refused < self.maneuver_after or (self._weak(m) and refused < self.reset_after):
                 self._publish(m, valid=True, gated=True)  # an outlier: refused
                 return
-            if self.gated_in_row >= self.reset_after:
+            if refused >= self.reset_after:
                 self._reset(z, r, m)
                 self._publish(m, valid=True, gated=True)
                 return
@@ -212,6 +229,22 @@ class TranslationKalmanFilter(Block):
         self.kf.update(z, R=r)
         self.updates += 1
         self._publish(m, valid=True, gated=False)
+
+    def _weak(self, m: TranslationEstimate) -> bool:
+        """An estimate from few of the map's stars: a quiet field's sparse windows give a few
+        centroids of one edge of each star, which agree on a place 1.5-2.7 px off. Two in a
+        row taken for a manoeuvre set 23 px/s, and the 10 Hz stepper's circle at 1e-9 left
+        its 10 arcsec band for a second (seed 1)."""
+        return m.map_stars > 0 and m.inliers < self.maneuver_min_fraction * m.map_stars
+
+    def _refusals(self, t_us: int) -> int:
+        """The refusals in a row as independent measurements: one per event window their
+        windows' ends span, at most one each (windows that tile, or none given: every
+        refusal)."""
+        window_us = self.stage_window_ms * 1e3
+        if window_us <= 0:
+            return self.gated_in_row
+        return min(self.gated_in_row, int((t_us - self._first_refused_us) // window_us) + 1)
 
     def _adapted_r(self, r: np.ndarray, hph: np.ndarray) -> np.ndarray:
         """R raised to what the innovations show (covariance matching): the tracker's own

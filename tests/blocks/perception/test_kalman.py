@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -148,3 +150,66 @@ def test_windows_missed_while_tracking_keep_the_velocity():
     h.stop()
     assert h.metrics["block_restarts"] == 0
     assert h.outputs["state"][-1].vx_px_s == pytest.approx(2.0, abs=0.3)
+
+
+def _sliding(params: dict, jump_px: float, jump_ms: float) -> BlockHarness:
+    """500 Hz estimates of a still field from 200 ms sliding windows, off by ``jump_px`` in
+    x for ``jump_ms`` (a sparse window's one-sided centroids agree on a wrong place), then
+    back, unless the jump lasts."""
+    h = BlockHarness(TranslationKalmanFilter, {"adapt_rate": 0.0, **params})
+    rng = np.random.default_rng(3)
+    for k in range(1500):
+        t_us = k * 2000
+        off = jump_px if 1_000_000 <= t_us < 1_000_000 + jump_ms * 1000 else 0.0
+        m = meas(t_us, off + rng.normal(0, 0.05), rng.normal(0, 0.05))
+        h.feed("measurement", dataclasses.replace(m, t_end_us=t_us))
+    return h
+
+
+def test_refusals_within_one_event_window_are_one_not_a_manoeuvre():
+    states = [s for s in _sliding({"stage_window_ms": 200.0}, 1.7, 6.0).outputs["state"]
+              if s.t_us >= 500_000]  # fmt: skip
+    worst = max(abs(s.x_px) for s in states)
+    fastest = max(abs(s.vx_px_s) for s in states)
+    assert worst < 0.1 and fastest < 1.0
+    # counted per estimate, the second refusal 2 ms after the first is a manoeuvre: the
+    # filter takes the wrong place and a velocity from it
+    old = _sliding({"stage_window_ms": 0.0}, 1.7, 6.0).outputs["state"]
+    assert max(abs(s.x_px) for s in old) > 0.3 and max(abs(s.vx_px_s) for s in old) > 30.0
+
+
+def test_a_jump_that_lasts_beyond_the_event_window_is_followed():
+    states = _sliding({"stage_window_ms": 200.0}, 3.0, 10_000.0).outputs["state"]
+    after = [s for s in states if s.t_us >= 1_500_000]
+    assert all(abs(s.x_px - 3.0) < 0.2 for s in after)
+    held = [s for s in states if 1_000_000 <= s.t_us < 1_190_000]
+    assert all(abs(s.x_px) < 0.1 for s in held)  # refused for one window, then taken
+
+
+def _quiet_field(params: dict, weak: list[tuple[float, int]]) -> list:
+    """10 Hz estimates of a still field from all 15 of the map's stars, then ``weak``
+    ones (x px, inliers), then all 15 again."""
+    h = BlockHarness(TranslationKalmanFilter, {"adapt_rate": 0.0, **params})
+    rng = np.random.default_rng(5)
+    seq = [(0.0, 15)] * 30 + weak + [(0.0, 15)] * 20
+    for k, (x, inliers) in enumerate(seq):
+        m = meas(k * 100_000, x + rng.normal(0, 0.05), rng.normal(0, 0.05))
+        h.feed("measurement", dataclasses.replace(m, inliers=inliers, map_stars=15))
+    return h.outputs["state"][30:]
+
+
+def test_estimates_from_few_of_the_map_stars_are_outliers_not_a_manoeuvre():
+    # a quiet field's sparse windows: a few one-sided centroids, agreeing on a wrong place
+    weak = [(1.5, 3), (-2.7, 3)]
+    states = _quiet_field({}, weak)
+    assert max(abs(s.x_px) for s in states) < 0.4 and max(abs(s.vx_px_s) for s in states) < 2
+    assert [s.gated for s in states[:3]] == [True, True, False]
+    old = _quiet_field({"maneuver_min_fraction": 0.0}, weak)  # the second taken: 23 px/s
+    assert max(abs(s.vx_px_s) for s in old) > 10
+
+
+def test_a_field_seen_by_few_stars_at_a_new_place_restarts_it_after_reset_after():
+    # a filter this sure of itself refuses them all: the 6th refusal restarts it there
+    states = _quiet_field({"q_px_s2": 1e-3}, [(4.0, 4)] * 8)
+    assert all(s.gated for s in states[:6]) and abs(states[4].x_px) < 0.1
+    assert all(abs(s.x_px - 4.0) < 0.2 for s in states[5:8])
