@@ -49,6 +49,7 @@ DENSE_SIGMA = 3.0
 # a field faster than this before a step was moving, not holding (event_tick_kernels._compare)
 MOVED_PX_S = 20.0
 COAST_US = 400_000  # stars silent this long: the velocity is forgotten (_stop_coasting)
+FLASH_US = 100_000  # a flash is over within this (a longer one is the scene's new level)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,7 +115,9 @@ class TrackerCore:
         self.ctr = np.zeros(10, np.int64)
         self._q_top = s.q_max_px2_s3 / s.q_px2_s3  # the most process noise, in floors
         self.free_rate = 0.0  # free events per us, over the grid's memory
-        self.event_rate = 0.0  # events per us, a running mean over ticks
+        self.event_rate = 0.0  # events per us, a running mean over the ticks with events
+        self._rated = 0  # ticks the rate was learnt from (since it was last learnt afresh)
+        self._flash_since_us: int | None = None  # when the flash now going on began
         self.ticks = 0
         self.last_t = 0
         self.origin_t_us = None
@@ -139,11 +142,7 @@ class TrackerCore:
         if shx is None:
             shx = shy = self._no_shift(n)
         span = max(t_end_us - self.last_t, 1)
-        # a flash lights the whole sensor at once: its events are counted, not used
-        flash = self.ticks > 10 and n > 20 * self.event_rate * span + 200
-        if not flash:
-            a = max(0.02, 1.0 / (self.ticks + 1))
-            self.event_rate = (1 - a) * self.event_rate + a * n / span
+        flash = self._flash(n, span, t_end_us)
         self.ticks += 1
         self.last_t = t_end_us
         self.free.ensure(self.ctr, n)
@@ -179,6 +178,26 @@ class TrackerCore:
         return TickResult(t_end_us, bool(valid), kf[k.TX], kf[k.TY], kf[k.VX], kf[k.VY],
                           _cov4(kf), seen, m.used(), int(self.ctr[k.N_UPDATES]),
                           int(self.ctr[k.N_FREE]), jumped)  # fmt: skip
+
+    def _flash(self, n: int, span: int, t_end_us: int) -> bool:
+        """Whether a tick's events are a flash (they light the whole sensor at once: counted,
+        not used), against the event rate learnt from the ticks that had events. Silence
+        teaches no rate: after 3 s of empty windows (a recording that starts late) the rate
+        was 0 and every tick after it a flash, forever. A flash that lasts FLASH_US is the
+        scene's new level, and the rate is learnt again."""
+        flash = self._rated > 10 and n > 20 * self.event_rate * span + 200
+        if flash and self._flash_since_us is None:
+            self._flash_since_us = t_end_us - span
+        if flash and t_end_us - self._flash_since_us <= FLASH_US:
+            return True
+        if flash:  # no flash lasts this long
+            self._rated = 0
+        self._flash_since_us = None
+        if n:
+            a = max(0.02, 1.0 / (self._rated + 1))
+            self.event_rate = (1 - a) * self.event_rate + a * n / span
+            self._rated += 1
+        return False
 
     # -- the filter ---------------------------------------------------------------------
     def _restart_filter(self, t_px: np.ndarray, pos_var: float, t_us: int) -> None:

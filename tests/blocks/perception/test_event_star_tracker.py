@@ -118,6 +118,38 @@ def test_a_flash_no_stars_and_too_few_stars_give_states_not_exceptions():
     assert all(s.state == "acquiring" and not s.valid for s in empty)
 
 
+def test_a_stream_that_starts_after_a_silence_is_tracked_from_its_first_events():
+    # a recording whose first event comes at 3 s: 300 empty windows before it. The flash
+    # test's event rate was learnt from them (0), and every window after was a flash
+    rng = np.random.default_rng(14)
+    stars = sky(rng, 10)
+
+    def stream(a, b):
+        return events_of(rng, stars, still, a, b) if a >= 3_000_000 else np.zeros(0, EVENT_DTYPE)
+
+    states, _ = run(stream, 400)
+    late = [s for s in states if s.t_us >= 3_400_000]
+    assert late and all(s.valid and s.state == "tracking" for s in late)
+    err, n = errors(states, still, after_us=3_400_000)
+    assert n == len(late) and np.sqrt((err**2).sum(axis=1).mean()) < 0.1
+
+
+def test_a_flash_that_lasts_is_the_scenes_new_level():
+    # the background noise rises 100-fold at 1 s and stays (a bright limb entering the
+    # field): a flash at first, then within FLASH_US the level the rate is learnt from
+    rng = np.random.default_rng(15)
+    stars = sky(rng, 10)
+
+    def stream(a, b):
+        noise = 20_000.0 if a < 1_000_000 else 2_000_000.0
+        return events_of(rng, stars, still, a, b, noise_hz=noise)
+
+    states, _ = run(stream, 200)
+    by_time = {s.t_us: s for s in states}
+    assert by_time[900_000].valid
+    assert all(by_time[t].valid for t in range(1_300_000, 2_000_001, TICK_US))
+
+
 def test_a_star_field_that_disappears_is_lost_then_found_again():
     rng = np.random.default_rng(5)
     stars = sky(rng, 10)
