@@ -11,6 +11,8 @@ from ultrafine.blocks.sensor import SENSOR
 from ultrafine.runtime.block import Block, Input, Output, on
 from ultrafine.runtime.params import Param, ParamError
 
+START_VELOCITY_VAR_PX2_S2 = 100.0  # the velocity's variance when the filter (re)starts
+
 
 class TranslationKalmanFilter(Block):
     """State [px py vx vy], F constant velocity over the time between measurements,
@@ -113,12 +115,19 @@ class TranslationKalmanFilter(Block):
         self._hold_until_us = 0  # after a restart, the velocity is kept as it is until then
 
     def _reset(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
+        self.kf.x = np.array([z[0], z[1], 0.0, 0.0])
+        v = START_VELOCITY_VAR_PX2_S2
+        self.kf.P = np.diag([r[0, 0], r[1, 1], v, v])
+        self.origin = m.origin_t_us
+        self.origin_window = (m.origin_start_us, m.origin_end_us)
+        self._start_at(m)
+
+    def _start_at(self, m: TranslationEstimate) -> None:
+        """What a reset and a restart share: the filter's time and the stage motion it has
+        taken are the measurement's, and no refusals are pending."""
         if self.stage.history:
             self._stage_applied = self._stage_seen(m.t_us)
-        self.kf.x = np.array([z[0], z[1], 0.0, 0.0])
-        self.kf.P = np.diag([r[0, 0], r[1, 1], 100.0, 100.0])
-        self.t_us, self.origin = m.t_us, m.origin_t_us
-        self.origin_window = (m.origin_start_us, m.origin_end_us)
+        self.t_us = m.t_us
         self.gated_in_row = 0
 
     def _control(self, t_us: int) -> np.ndarray:
@@ -150,15 +159,12 @@ class TranslationKalmanFilter(Block):
     def _restart_at(self, z: np.ndarray, r: np.ndarray, m: TranslationEstimate) -> None:
         """The field found again: the position restarts at the measurement, the velocity
         it coasted on is kept (a trajectory's own)."""
-        if self.stage.history:
-            self._stage_applied = self._stage_seen(m.t_us)
         self.kf.x[:2] = z
         self.kf.P[:2, :2] = r
         self.kf.P[:2, 2:] = self.kf.P[2:, :2] = 0.0
         # as uncertain as a fresh start's: the position follows the first windows back
-        self.kf.P[2:, 2:] = np.maximum(self.kf.P[2:, 2:], np.eye(2) * 100.0)
-        self.t_us = m.t_us
-        self.gated_in_row = 0
+        self.kf.P[2:, 2:] = np.maximum(self.kf.P[2:, 2:], np.eye(2) * START_VELOCITY_VAR_PX2_S2)
+        self._start_at(m)
 
     def _position_update(self, z: np.ndarray, r: np.ndarray) -> None:
         """A measurement that moves the position only: the velocity stays as it is."""
