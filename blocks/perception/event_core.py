@@ -185,13 +185,12 @@ class TrackerCore:
         teaches no rate: after 3 s of empty windows (a recording that starts late) the rate
         was 0 and every tick after it a flash, forever. A flash that lasts FLASH_US is the
         scene's new level, and the rate is learnt again."""
-        flash = self._rated > 10 and n > 20 * self.event_rate * span + 200
-        if flash and self._flash_since_us is None:
-            self._flash_since_us = t_end_us - span
-        if flash and t_end_us - self._flash_since_us <= FLASH_US:
-            return True
-        if flash:  # no flash lasts this long
-            self._rated = 0
+        if self._rated > 10 and n > 20 * self.event_rate * span + 200:
+            if self._flash_since_us is None:
+                self._flash_since_us = t_end_us - span
+            if t_end_us - self._flash_since_us <= FLASH_US:
+                return True
+            self._rated = 0  # no flash lasts this long
         self._flash_since_us = None
         if n:
             a = max(0.02, 1.0 / (self._rated + 1))
