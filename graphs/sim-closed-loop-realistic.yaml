@@ -22,8 +22,9 @@ vars:
   loop_hz: {default: 100.0, min: 1, max: 2000, doc: "control loop rate (estimates per second)"}
   window_ms: {default: 400.0, min: 0, doc: "sliding event window per estimate (whole dither turns)"}
   q_px_s2: {default: 1.0, min: 0.001, doc: "Kalman process noise: an ADCS drifts smoothly"}
-  dither_um: {default: 0.5, min: 0, doc: "radius of the circular stage dither (0: off): it costs r / sqrt(2) per axis; at 0.35 the stars fell silent (seed 5, 55 s)"}
+  dither_um: {default: 0.4, min: 0, doc: "radius of the circular stage dither (0: off): it costs r / sqrt(2) per axis; at 0.35 the stars fell silent (seed 5, 55 s)"}
   dither_hz: {default: 5.0, min: 0.1, doc: "dither frequency"}
+  latency_ms: {default: 100.0, min: 0, doc: "how late the events see this stabilised, dithered field's slow motion (calibrated on seeds 11-12: docs/control.md; the closed loops' 35 ms fits a moving field)"}
   feedforward_gain: {default: 0.15, min: 0, max: 1, doc: "learning rate of the wheel-harmonic feed-forward (0: off; 0.3 learnt twice as fast and left twice the noise: 0.55 / 0.56 against 0.53 / 0.51, seeds 1-5, 20 s)"}
 blocks:
   - name: pointing
@@ -37,7 +38,7 @@ blocks:
         - {kind: sine, freq_hz: 83.0, wheel: true, drift_hz_s: "${wheel_drift_hz_s}", amplitude_x_arcsec: "${wheel_83_arcsec}", amplitude_y_arcsec: "${wheel_83_arcsec}", phase_x_deg: 30.0, phase_y_deg: 150.0}
         - {kind: sine, freq_hz: 118.0, wheel: true, drift_hz_s: "${wheel_drift_hz_s}", amplitude_x_arcsec: "${wheel_118_arcsec}", amplitude_y_arcsec: "${wheel_118_arcsec}", phase_x_deg: 60.0, phase_y_deg: 10.0}
   - {name: camera, type: EventCameraSim, params: {ra_deg: "${ra_deg}", dec_deg: "${dec_deg}", packet_hz: "${loop_hz}"}}
-  - {name: perception, graph: parts/perception.yaml, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}"}}  # batcher .. tracker
+  - {name: perception, graph: parts/perception.yaml, params: {window_hz: "${loop_hz}", window_ms: "${window_ms}", latency_ms: "${latency_ms}"}}  # batcher .. tracker
   - {name: kalman, type: TranslationKalmanFilter, params: {q_px_s2: "${q_px_s2}", stage_window_ms: "${window_ms}"}}
   # the wheels' speeds come from the ADCS (followed as they change): their harmonics are learnt from the events
   # (amplitude and phase) and cancelled by feed-forward, far above the loop's bandwidth
