@@ -154,6 +154,15 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             rows_file="residual.csv",
             columns=RESIDUAL_ROWS,
         ),
+        Experiment(  # issue 17: means and the worst of 5 seeds (the 300 s run is one)
+            "realistic_seeds",
+            "realistic exposure over seeds, 60 s each",
+            "sim-closed-loop-realistic.yaml",
+            ({"feedforward_gain": 0.15, "duration_s": 10.0 if q else 60.0},),
+            n(5),
+            10.0 if q else 60.0,
+            seed0=2 if q else SEED0,  # quick: another seed than the realistic run's
+        ),
         Experiment(
             "compute",
             "compute time per batch on the paper's 35 s sequence (paper Table 5)",

@@ -21,6 +21,7 @@ PRIOR_WALL_PER_GRAPH_S = {
     "closed_stepper10_v2": 0.3,
     "closed_flexure500": 4.0,
     "realistic": 2.8,
+    "realistic_seeds": 2.8,
     "compute": 4.0,
     "sweep_rate_flexure": 3.0,
     "sweep_defaults": 2.5,

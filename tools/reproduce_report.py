@@ -236,9 +236,15 @@ def _realistic(cells: Cells, prefix: str, fig: str | None) -> list[str]:
         "self-assessed σx / σy | true / self, worst seed (x, y) |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    for c in sorted(cs, key=lambda c: -c.point.get("feedforward_gain", 0)):
+    cs = sorted(cs, key=lambda c: -c.point.get("feedforward_gain", 0))
+    for c in cs + cells.of("realistic_seeds"):
         ff = c.point.get("feedforward_gain", 0)
         label = "wheel feed-forward" if ff else "no feed-forward"
+        if c.experiment == "realistic_seeds":  # the mean of its seeds, and the worst
+            wx, wy = c.worst("sigma_x_arcsec"), c.worst("sigma_y_arcsec")
+            label += f", mean of {c.runs} seeds"
+            if wx is not None and wy is not None:
+                label += f" (worst σx / σy {wx:.3g} / {wy:.3g})"
         lines.append(
             f"| {label} | {c.point.get('duration_s', 0):g} | "
             f"{c.text('sigma_x_arcsec')} | {c.text('sigma_y_arcsec')} | "

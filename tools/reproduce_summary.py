@@ -77,9 +77,9 @@ def summary(cells: Cells) -> list[str]:
                          f"({met_worst} at the worst seed)")  # fmt: skip
     own = [
         self_ratio(c, axis)
-        for exp in ("closed_stepper10", "closed_flexure500", "realistic")
+        for exp in ("closed_stepper10", "closed_flexure500", "realistic", "realistic_seeds")
         for c in cells.of(exp)
-        if exp != "realistic" or c.point.get("feedforward_gain")
+        if not exp.startswith("realistic") or c.point.get("feedforward_gain")
         for axis in ("x", "y")
     ]
     own = [r for r in own if r is not None]
@@ -99,13 +99,16 @@ def summary(cells: Cells) -> list[str]:
             f"paper's {desk:.2f} ms with a GPU ({ours / desk:.2f}x)"
         )
     real = [c for c in cells.of("realistic") if c.point.get("feedforward_gain")]
-    for c in real:
+    for c in real + cells.of("realistic_seeds"):
         sx, sy = c.mean("sigma_x_arcsec"), c.mean("sigma_y_arcsec")
         if sx is not None and sy is not None:
-            verdict = "met" if max(sx, sy) <= ASTERIA_RMS_ARCSEC else "**missed**"
+            many = c.runs > 1  # the mean over seeds, judged at the worst one
+            wx, wy = (c.worst("sigma_x_arcsec"), c.worst("sigma_y_arcsec")) if many else (sx, sy)
+            verdict = "met" if max(wx, wy) <= ASTERIA_RMS_ARCSEC else "**missed**"
+            seeds = f", mean of {c.runs} seeds, worst {wx:.2f} / {wy:.2f}" if many else ""
             lines.append(
                 f"- realistic exposure ({c.point.get('duration_s', 0):g} s): σ {sx:.2f} / {sy:.2f} "
-                f"arcsec per axis against ASTERIA's {ASTERIA_RMS_ARCSEC} RMS: {verdict} "
-                f"({max(sx, sy) / ASTERIA_RMS_ARCSEC:.2f}x)"
+                f"arcsec per axis{seeds} against ASTERIA's {ASTERIA_RMS_ARCSEC} RMS: {verdict} "
+                f"({max(wx, wy) / ASTERIA_RMS_ARCSEC:.2f}x)"
             )
     return ["## Summary", "", *lines, ""] if lines else []
