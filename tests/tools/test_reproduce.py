@@ -183,3 +183,27 @@ def test_the_seeds_experiment_runs_seeds_11_to_20_and_reports_each():
                for s in range(11, 21)]  # fmt: skip
     (row,) = [line for line in _seeds(Cells(results)) if line.startswith("| square")]
     assert "| 10 | 0.655 | 0.700 | 0.610 |" in row and row.endswith("0.69 0.70 |")
+
+
+def test_the_realistic_exposure_is_judged_at_its_worst_seed():
+    """Issue 17: means and the worst of 5 seeds; the verdict against ASTERIA's 0.5 arcsec
+    follows the worst seed, not the mean."""
+    (exp,) = [e for e in experiments(False) if e.key == "realistic_seeds"]
+    assert exp.seeds == 5 and exp.points[0]["feedforward_gain"] > 0
+    from ultrafine.tools.reproduce_report import _realistic
+    from ultrafine.tools.reproduce_summary import summary
+
+    def run(experiment, seed, sx, sy, duration_s):
+        point = {"feedforward_gain": 0.15, "duration_s": duration_s}
+        return {"experiment": experiment, "point": point, "seed": seed, "status": "ok",
+                "metrics": {"sigma_x_arcsec": sx, "sigma_y_arcsec": sy}}  # fmt: skip
+
+    results = [run("realistic", 1, 0.49, 0.48, 300.0)]
+    results += [run("realistic_seeds", s, 0.45, 0.46, 60.0) for s in (1, 2, 3, 4)]
+    results.append(run("realistic_seeds", 5, 0.53, 0.47, 60.0))
+    cells = Cells(results)
+    (row,) = [line for line in _realistic(cells, "", None) if "mean of 5 seeds" in line]
+    assert "(worst σx / σy 0.53 / 0.47) | 60 | 0.466" in row
+    lines = [line for line in summary(cells) if "realistic exposure" in line]
+    assert "(300 s): σ 0.49 / 0.48" in lines[0] and ": met (0.98x)" in lines[0]
+    assert "mean of 5 seeds, worst 0.53 / 0.47" in lines[1] and "**missed** (1.06x)" in lines[1]
