@@ -102,10 +102,10 @@ def summary(cells: Cells) -> list[str]:
     for c in real + cells.of("realistic_seeds"):
         sx, sy = c.mean("sigma_x_arcsec"), c.mean("sigma_y_arcsec")
         if sx is not None and sy is not None:
-            many = c.runs > 1  # the mean over seeds, judged at the worst one
-            wx, wy = (c.worst("sigma_x_arcsec"), c.worst("sigma_y_arcsec")) if many else (sx, sy)
+            # judged at the worst seed (one seed: its own figure)
+            wx, wy = c.worst("sigma_x_arcsec"), c.worst("sigma_y_arcsec")
             verdict = "met" if max(wx, wy) <= ASTERIA_RMS_ARCSEC else "**missed**"
-            seeds = f", mean of {c.runs} seeds, worst {wx:.2f} / {wy:.2f}" if many else ""
+            seeds = f", mean of {c.runs} seeds, worst {wx:.2f} / {wy:.2f}" if c.runs > 1 else ""
             lines.append(
                 f"- realistic exposure ({c.point.get('duration_s', 0):g} s): σ {sx:.2f} / {sy:.2f} "
                 f"arcsec per axis{seeds} against ASTERIA's {ASTERIA_RMS_ARCSEC} RMS: {verdict} "
