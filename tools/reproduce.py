@@ -36,7 +36,7 @@ from ultrafine.tools.reproduce_report import render
 from ultrafine.tools.reproduce_task import ROWS
 from ultrafine.tools.sweep_runner import run_all
 
-DEFAULT_TIMEOUT_S = 3600.0  # per run: the realistic exposure is the longest (~15 min here)
+DEFAULT_TIMEOUT_S = 7200.0  # per run: the 20-minute realistic exposure is longest (~45 min)
 
 
 def parse(argv: list[str]) -> argparse.Namespace:

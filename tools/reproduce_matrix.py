@@ -145,16 +145,16 @@ def experiments(quick: bool = False, seeds: int | None = None) -> list[Experimen
             ({"feedforward_gain": 0.15, "duration_s": 10.0},)
             if q
             else (
-                {"feedforward_gain": 0.15, "duration_s": 300.0},
+                {"feedforward_gain": 0.15, "duration_s": 1200.0},  # issue 17: 20 minutes
                 {"feedforward_gain": 0.0, "duration_s": 60.0},
             ),
             1,
             10.0,
-            keep=({"feedforward_gain": 0.15, "duration_s": 10.0 if q else 300.0},),
+            keep=({"feedforward_gain": 0.15, "duration_s": 10.0 if q else 1200.0},),
             rows_file="residual.csv",
             columns=RESIDUAL_ROWS,
         ),
-        Experiment(  # issue 17: means and the worst of 5 seeds (the 300 s run is one)
+        Experiment(  # issue 17: means and the worst of 5 seeds (the 20-minute run is one)
             "realistic_seeds",
             "realistic exposure over seeds, 60 s each",
             "sim-closed-loop-realistic.yaml",

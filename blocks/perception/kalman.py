@@ -184,6 +184,9 @@ class TranslationKalmanFilter(Block):
         restart = (  # a new map (another origin) starts afresh instead
             self._lost and self.restart_when_lost and m.origin_t_us == self.origin
         )
+        if restart and self._weak(m) and self._refuse_weak_restart(m):
+            self._publish(m, valid=True, gated=True)
+            return
         self._lost = False
         z = np.array([m.x_px, m.y_px])
         r = (
@@ -235,6 +238,19 @@ class TranslationKalmanFilter(Block):
         self.kf.update(z, R=r)
         self.updates += 1
         self._publish(m, valid=True, gated=False)
+
+    def _refuse_weak_restart(self, m: TranslationEstimate) -> bool:
+        """Whether a weak first estimate after a loss is refused, counted as a refusal: the
+        field's events stop for 0.4 s now and then on the realistic exposure, and the first
+        estimate back matched 3 of 15 stars 1.3-2.3 px off; restarted there, the loop took a
+        15 arcsec spike (300 s, seed 1, at 84.6 s). After ``reset_after`` refusals (in event
+        windows) the filter restarts anyway: a quiet field's estimates may all be weak."""
+        window_end_us = m.t_end_us or m.t_us
+        if self.gated_in_row == 0:
+            self._first_refused_us = window_end_us
+        self.gated_in_row += 1
+        self.gated_total += 1
+        return self._refusals(window_end_us) < self.reset_after
 
     def _weak(self, m: TranslationEstimate) -> bool:
         """An estimate from few of the map's stars: a quiet field's sparse windows give a few

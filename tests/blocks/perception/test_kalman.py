@@ -213,3 +213,35 @@ def test_a_field_seen_by_few_stars_at_a_new_place_restarts_it_after_reset_after(
     states = _quiet_field({"q_px_s2": 1e-3}, [(4.0, 4)] * 8)
     assert all(s.gated for s in states[:6]) and abs(states[4].x_px) < 0.1
     assert all(abs(s.x_px - 4.0) < 0.2 for s in states[5:8])
+
+
+def _lost_then(back: list[tuple[float, int]]) -> tuple[list, BlockHarness]:
+    """A field of 15 map stars at rest, 100 ms estimates, lost for 0.5 s; then estimates
+    ``(x_px, inliers)`` come back, one per window."""
+    h = BlockHarness(TranslationKalmanFilter, {"stage_window_ms": 100.0})
+    for k in range(30):
+        h.feed("measurement", dataclasses.replace(meas(k * 100_000, 0.0, 0.0), map_stars=15))
+    for k in range(30, 35):
+        h.feed("measurement", meas(k * 100_000, 0.0, 0.0, valid=False, state="lost"))
+    states = []
+    for k, (x, inliers) in enumerate(back, start=35):
+        m = dataclasses.replace(meas(k * 100_000, x, 0.0), inliers=inliers, map_stars=15)
+        h.feed("measurement", m)
+        states.append(h.outputs["state"][-1])
+    h.stop()
+    return states, h
+
+
+def test_a_weak_first_estimate_after_a_loss_does_not_restart_the_filter():
+    """The realistic exposure's loss: the first estimate back matched 3 of 15 stars 2 px off.
+    It is refused; the next, from most of the stars, restarts the filter there."""
+    states, h = _lost_then([(2.0, 3), (0.1, 14), (0.1, 14)])
+    assert states[0].gated and abs(states[0].x_px) < 0.1
+    assert h.metrics["block_restarts"] == 1
+    assert abs(states[1].x_px - 0.1) < 0.05 and not states[1].gated
+
+
+def test_a_field_that_comes_back_only_weak_restarts_after_reset_after_windows():
+    states, h = _lost_then([(2.0, 3)] * 8)
+    assert all(s.gated for s in states[:5]) and abs(states[4].x_px) < 0.1
+    assert h.metrics["block_restarts"] == 1 and abs(states[5].x_px - 2.0) < 0.1
