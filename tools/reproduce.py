@@ -12,7 +12,8 @@ paper), several seeds per cell, the runs in parallel over ``--jobs`` processes, 
 cached by each run's resolved graph and the code version (a rerun computes only what
 changed). Writes ``DIR/report.md`` with the PNG figures beside it and ``DIR/results.json``
 with every number; ``--publish FILE`` writes the same report to FILE with its figure
-links pointing into DIR (``docs/results.md`` is made so). ``--quick``: a reduced matrix
+links pointing into DIR (``docs/results.md`` is made so), and the realistic exposure's
+section alone to ``results-realistic.md`` beside it. ``--quick``: a reduced matrix
 in a few minutes. Exit status 0 when every run finished, 1 when some failed (the report
 is written all the same), 2 for bad arguments.
 """
@@ -32,10 +33,11 @@ from ultrafine.tools.repo_info import git_commit
 from ultrafine.tools.reproduce_cache import Cache, code_version, default_cache_dir
 from ultrafine.tools.reproduce_cells import Cells
 from ultrafine.tools.reproduce_matrix import experiments, make_tasks
-from ultrafine.tools.reproduce_report import render
+from ultrafine.tools.reproduce_report import render, render_realistic
 from ultrafine.tools.reproduce_task import ROWS
 from ultrafine.tools.sweep_runner import run_all
 
+REALISTIC_PAGE = "results-realistic.md"  # beside the published report
 DEFAULT_TIMEOUT_S = 7200.0  # per run: the 20-minute realistic exposure is longest (~45 min)
 
 
@@ -49,7 +51,12 @@ def parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--cache", type=Path, default=None, help="cache folder")
     p.add_argument("--no-cache", action="store_true", help="compute every run")
     p.add_argument("--fresh", default="", help="experiment keys to compute again even where cached")
-    p.add_argument("--publish", type=Path, default=None, help="also write the report here")
+    p.add_argument(
+        "--publish",
+        type=Path,
+        default=None,
+        help="also write the report here (and results-realistic.md beside it)",
+    )
     p.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S, help="seconds per run")
     p.add_argument("--list", action="store_true", help="list the experiments and exit")
     p.add_argument("--cluster", help="run the graphs on this Dask scheduler (tcp://HOST:PORT)")
@@ -135,6 +142,10 @@ def main(argv: list[str] | None = None) -> int:
         prefix = os.path.relpath(out.resolve(), args.publish.resolve().parent)
         args.publish.parent.mkdir(parents=True, exist_ok=True)
         args.publish.write_text(render(cells, meta, out, prefix=f"{prefix}/"), encoding="utf-8")
+        realistic = args.publish.parent / REALISTIC_PAGE
+        realistic.write_text(
+            render_realistic(cells, meta, out, prefix=f"{prefix}/"), encoding="utf-8"
+        )
     runs = [{k: v for k, v in r.items() if k != ROWS} for r in results]
     (out / "results.json").write_text(
         json.dumps({"meta": meta, "cells": cells.to_json(), "runs": runs}, indent=1),

@@ -148,6 +148,8 @@ def test_command_writes_report_figures_and_json_then_reuses_the_cache(tmp_path):
     assert "fig12-ellipse-closed_stepper10.png" in report
     assert (out / "fig12-ellipse-closed_stepper10.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "](../out/fig12-ellipse-closed_stepper10.png)" in pub.read_text()
+    # issue 17's page of the realistic exposure, beside the report: none in this matrix
+    assert "No realistic exposure" in (pub.parent / "results-realistic.md").read_text()
     data = json.loads((out / "results.json").read_text())
     assert data["meta"]["runs"] == {"total": 3, "cached": 0, "computed": 3, "failed": 0}
     sig = {c["point"]["trajectory"]: c["metrics"]["sigma_x_arcsec"]["mean"] for c in data["cells"]}
@@ -185,12 +187,20 @@ def test_the_seeds_experiment_runs_seeds_11_to_20_and_reports_each():
     assert "| 10 | 0.655 | 0.700 | 0.610 |" in row and row.endswith("0.69 0.70 |")
 
 
-def test_the_realistic_exposure_is_judged_at_its_worst_seed():
+META = {  # what a report's header reads of a run of the matrix
+    "command": "ultrafine reproduce", "quick": False, "date": "2026-12-24 15:00 UTC",
+    "commit": "abc", "code": "0123456789abcdef", "cpu": "cpu", "cpus": 2,
+    "platform": "linux", "python": "3.11", "jobs": 2, "wall_s": 60.0, "runs_wall_s": 120.0,
+    "runs": {"total": 6, "computed": 6, "cached": 0, "failed": 0},
+}  # fmt: skip
+
+
+def test_the_realistic_exposure_is_judged_at_its_worst_seed(tmp_path):
     """Issue 17: means and the worst of 5 seeds; the verdict against ASTERIA's 0.5 arcsec
     follows the worst seed, not the mean."""
     (exp,) = [e for e in experiments(False) if e.key == "realistic_seeds"]
     assert exp.seeds == 5 and exp.points[0]["feedforward_gain"] > 0
-    from ultrafine.tools.reproduce_report import _realistic
+    from ultrafine.tools.reproduce_report import _realistic, render_realistic
     from ultrafine.tools.reproduce_summary import summary
 
     def run(experiment, seed, sx, sy, duration_s):
@@ -198,12 +208,15 @@ def test_the_realistic_exposure_is_judged_at_its_worst_seed():
         return {"experiment": experiment, "point": point, "seed": seed, "status": "ok",
                 "metrics": {"sigma_x_arcsec": sx, "sigma_y_arcsec": sy}}  # fmt: skip
 
-    results = [run("realistic", 1, 0.49, 0.48, 300.0)]
+    results = [run("realistic", 1, 0.49, 0.48, 1200.0)]
     results += [run("realistic_seeds", s, 0.45, 0.46, 60.0) for s in (1, 2, 3, 4)]
     results.append(run("realistic_seeds", 5, 0.53, 0.47, 60.0))
     cells = Cells(results)
     (row,) = [line for line in _realistic(cells, "", None) if "mean of 5 seeds" in line]
     assert "(worst σx / σy 0.53 / 0.47) | 60 | 0.466" in row
+    page = render_realistic(cells, META, tmp_path).splitlines()  # results-realistic.md
+    assert page[0].startswith("# The realistic exposure") and "## The exposure" in page
+    assert row in page and any(line.startswith("| wheel feed-forward | 1200 |") for line in page)
     lines = [line for line in summary(cells) if "realistic exposure" in line]
-    assert "(300 s): σ 0.49 / 0.48" in lines[0] and ": met (0.98x)" in lines[0]
+    assert "(1200 s): σ 0.49 / 0.48" in lines[0] and ": met (0.98x)" in lines[0]
     assert "mean of 5 seeds, worst 0.53 / 0.47" in lines[1] and "**missed** (1.06x)" in lines[1]
