@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         "command": "ultrafine reproduce " + shlex.join(argv) if argv else "ultrafine reproduce",
         "quick": args.quick,
         "date": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": git_commit(exclude=(args.out, *((args.publish,) if args.publish else ()))),
+        "commit": git_commit(exclude=(args.out, *_published(args.publish))),
         "code": code_version(),
         **{k: host[k] for k in ("cpu", "cpus", "platform", "python", "hostname")},
         "jobs": args.jobs,
@@ -162,3 +162,8 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def _published(publish: Path | None) -> tuple[Path, ...]:
+    """The files ``--publish`` writes (the report and the realistic page beside it)."""
+    return () if publish is None else (publish, publish.parent / REALISTIC_PAGE)
