@@ -160,10 +160,10 @@ def main(argv: list[str] | None = None) -> int:
     return 1 if failed else 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def _published(publish: Path | None) -> tuple[Path, ...]:
     """The files ``--publish`` writes (the report and the realistic page beside it)."""
     return () if publish is None else (publish, publish.parent / REALISTIC_PAGE)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
