@@ -19,10 +19,11 @@ class StarTracker(Block):
     motion (nearest neighbour within ``gate_px``); translation hypotheses are scored
     RANSAC-style and the inliers give a weighted least-squares translation with its
     covariance. When fewer than ``add_below`` map stars match, detected but untracked stars
-    join the map; stars unmatched for ``drop_after`` windows, or predicted off the sensor,
-    leave it. States: ``acquiring`` (no map yet), ``tracking``, ``lost`` (no match for
-    ``lost_after`` windows). When the prediction finds nothing (a jump), the window is
-    searched again within ``search_px``, so tracking resumes in the same window.
+    join the map; stars unmatched in ``drop_after`` windows that gave an estimate, or
+    predicted off the sensor, leave it (a dark field keeps its map). States: ``acquiring``
+    (no map yet), ``tracking``, ``lost`` (no match for ``lost_after`` windows). When the
+    prediction finds nothing (a jump), the window is searched again within ``search_px``,
+    so tracking resumes in the same window.
     """
 
     stars = Input(StarList, doc="detected stars")
@@ -183,8 +184,11 @@ class StarTracker(Block):
         self.map, self.misses = self.map[keep], self.misses[keep]
 
     def _fail(self, s: StarList, det: np.ndarray) -> None:
+        # no misses counted: a window without an estimate says nothing of which stars left.
+        # Counted, 40 dark windows of the realistic exposure dropped all but the 4 stars the
+        # first weak estimate back matched, and the rest joined the map again at its biased
+        # translation: the loop held the field 0.3 px off for good (seed 1, 495 s)
         self.failures += 1
-        self.misses += 1
         if self.failures >= self.lost_after:
             self.state = "lost"
         self._show(s, det, None, None)

@@ -116,3 +116,21 @@ def test_spurious_detections_do_not_pull_the_estimate():
     lists = [stars(k, t=(0.5 * k, 0.0), extra=junk + k) for k in range(20)]
     _, est = run(lists)
     assert est[-1].x_px == pytest.approx(9.5, abs=0.05) and est[-1].inliers == 12
+
+
+def test_a_dark_field_keeps_its_map_and_comes_back_where_it_was():
+    """The whole field dark for longer than ``drop_after`` windows (the realistic
+    exposure's stars stop firing for 0.4 s: 40 windows at 100 Hz). The first windows back
+    see 3 stars 2 px off (one-sided blobs) beside the rest where they were. Had the dark
+    windows counted as misses, the map would keep only those 3 and rebuild the rest from
+    their biased translation: the field then held 2 px away for good."""
+    lists = [stars(k) for k in range(5)]
+    lists += [stars(k, which=[]) for k in range(5, 35)]  # dark: 30 windows > drop_after 20
+    biased = SKY[:3] + 2.0
+    lists += [stars(35, which=[], extra=biased)]
+    lists += [stars(36, which=list(range(3, 12)), extra=biased)]
+    lists += [stars(k) for k in range(37, 45)]
+    h, est = run(lists, drop_after=20)
+    assert all(e.valid for e in est[37:])
+    assert max(abs(e.x_px) for e in est[37:]) < 0.1 and max(abs(e.y_px) for e in est[37:]) < 0.1
+    assert est[-1].map_stars == 12
