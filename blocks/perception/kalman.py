@@ -215,12 +215,7 @@ class TranslationKalmanFilter(Block):
         hph = self.kf.H @ self.kf.P @ self.kf.H.T
         r = self._adapted_r(r, hph)
         if float(y @ np.linalg.solve(hph + r, y)) > self.gate_chi2:
-            window_end_us = m.t_end_us or m.t_us  # on the batcher's grid: exact spacing
-            if self.gated_in_row == 0:
-                self._first_refused_us = window_end_us
-            self.gated_in_row += 1
-            self.gated_total += 1
-            refused = self._refusals(window_end_us)
+            refused = self._count_refusal(m)
             if refused < self.maneuver_after or (self._weak(m) and refused < self.reset_after):
                 self._publish(m, valid=True, gated=True)  # an outlier: refused
                 return
@@ -245,12 +240,16 @@ class TranslationKalmanFilter(Block):
         estimate back matched 3 of 15 stars 1.3-2.3 px off; restarted there, the loop took a
         15 arcsec spike (300 s, seed 1, at 84.6 s). After ``reset_after`` refusals (in event
         windows) the filter restarts anyway: a quiet field's estimates may all be weak."""
-        window_end_us = m.t_end_us or m.t_us
+        return self._count_refusal(m) < self.reset_after
+
+    def _count_refusal(self, m: TranslationEstimate) -> int:
+        """Count ``m`` as refused; the refusals in a row so far (:meth:`_refusals`)."""
+        window_end_us = m.t_end_us or m.t_us  # on the batcher's grid: exact spacing
         if self.gated_in_row == 0:
             self._first_refused_us = window_end_us
         self.gated_in_row += 1
         self.gated_total += 1
-        return self._refusals(window_end_us) < self.reset_after
+        return self._refusals(window_end_us)
 
     def _weak(self, m: TranslationEstimate) -> bool:
         """An estimate from few of the map's stars: a quiet field's sparse windows give a few
